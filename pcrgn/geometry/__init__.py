@@ -1,0 +1,1 @@
+"""Pure-numpy geometry: transforms, cameras, point clouds, grasps. Never imports the simulator."""
