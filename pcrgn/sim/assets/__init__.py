@@ -1,0 +1,1 @@
+"""Procedural graspable objects built as unions of convex parts (see ``objects``)."""

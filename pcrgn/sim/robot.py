@@ -1,0 +1,147 @@
+"""The robot: a differential-drive base, a pan-tilt head RGB-D camera, and an arm whose
+parallel-jaw gripper carries the hand RGB-D camera.
+
+The base and head are MuJoCo mocap bodies, driven kinematically as the challenge's motion
+controllers are. The hand is a free, gravity-compensated body welded to a mocap target, so it
+follows the arm's commands with real velocities; the two fingers slide on joints with
+position actuators, so a grasp closes on the object through contact and friction lifts it.
+
+Frames. Base: x forward, y left, z up, origin on the floor at the base centre. Hand (gripper):
+GraspNet's grasp frame, x the approach, y the closing axis, z the height axis, origin at the
+fingertips' centre; a grasp with point t and depth d puts the hand origin at t + d * approach.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from pcrgn.geometry.transforms import invert_pose, make_pose, rotation_z, transform_points
+
+GRIPPER_MAX_WIDTH = 0.10
+FINGER_LENGTH = 0.06
+FINGER_WIDTH = 0.01
+FINGER_HEIGHT = 0.02
+BASE_DEPTH = 0.02
+"""Gripper dimensions of SPEC.md (m); the collision model of the grasp metric uses the same."""
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Geometry and limits of the robot."""
+
+    base_radius: float = 0.3
+    """Base radius (m): the cost map is inflated by it."""
+    head_height: float = 1.3
+    """Height of the head camera above the floor (m)."""
+    pan_limit: float = 2.8
+    """Head pan range +- (rad)."""
+    tilt_range: tuple[float, float] = (-0.6, 1.3)
+    """Head tilt range (rad), positive looks down."""
+    shoulder: tuple[float, float, float] = (0.15, 0.0, 0.95)
+    """The arm's shoulder in the base frame (m)."""
+    reach: tuple[float, float] = (0.2, 0.95)
+    """Allowed distance from the shoulder to the hand origin (m)."""
+    hand_height: tuple[float, float] = (0.05, 1.8)
+    """Allowed height of the hand origin above the floor (m)."""
+    max_bearing: float = np.deg2rad(110.0)
+    """The hand must lie within this angle of the base's forward direction (rad)."""
+    stow: tuple[float, float, float] = (0.3, 0.0, 0.75)
+    """Stowed hand origin in the base frame (m); the stowed hand looks forward and down."""
+
+    def __post_init__(self) -> None:
+        if not 0.1 <= self.base_radius <= 0.6:
+            raise ValueError(f"base_radius must be in [0.1, 0.6] m, got {self.base_radius}")
+        if not self.reach[0] < self.reach[1]:
+            raise ValueError(f"reach must be (min, max) with min < max, got {self.reach}")
+
+
+class ReachError(ValueError):
+    """A hand or grasp pose the arm cannot take; the message says why."""
+
+
+def base_pose(x: float, y: float, yaw: float) -> np.ndarray:
+    """The base's 4x4 pose in the world."""
+    return make_pose(rotation_z(yaw), np.array([x, y, 0.0]))
+
+
+def head_pose(base: np.ndarray, pan: float, tilt: float, config: RobotConfig) -> np.ndarray:
+    """The head's 4x4 pose: above the base, panned about z, then tilted about its y axis."""
+    c, s = np.cos(tilt), np.sin(tilt)
+    tilt_rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    local = make_pose(rotation_z(pan) @ tilt_rotation, np.array([0.0, 0.0, config.head_height]))
+    return base @ local
+
+
+def stowed_hand_pose(base: np.ndarray, config: RobotConfig) -> np.ndarray:
+    """The hand's rest pose: in front of the base, approach axis 45 degrees down."""
+    c = np.sqrt(0.5)
+    rotation = np.array([[c, 0.0, c], [0.0, 1.0, 0.0], [-c, 0.0, c]])
+    return base @ make_pose(rotation, np.array(config.stow))
+
+
+def check_reach(base: np.ndarray, hand: np.ndarray, config: RobotConfig) -> None:
+    """Raise ReachError when the arm cannot put the hand at `hand` from the base `base`."""
+    if not np.all(np.isfinite(hand)):
+        raise ReachError("hand pose has non-finite entries")
+    point = hand[:3, 3]
+    local = transform_points(invert_pose(base), point[None])[0]
+    distance = float(np.linalg.norm(local - np.array(config.shoulder)))
+    lo, hi = config.reach
+    if not lo <= distance <= hi:
+        raise ReachError(f"hand origin is {distance:.2f} m from the shoulder, outside the arm's reach [{lo}, {hi}] m")
+    zlo, zhi = config.hand_height
+    if not zlo <= point[2] <= zhi:
+        raise ReachError(f"hand height {point[2]:.2f} m outside [{zlo}, {zhi}] m")
+    bearing = abs(float(np.arctan2(local[1], local[0])))
+    if bearing > config.max_bearing:
+        raise ReachError(f"hand is {np.rad2deg(bearing):.0f} deg off the base's heading (max {np.rad2deg(config.max_bearing):.0f})")
+
+
+def add_robot(spec: mujoco.MjSpec, config: RobotConfig, head_fovy: float, hand_fovy: float) -> None:
+    """Add the base, head and hand (mocap bodies), fingers and both cameras to `spec`."""
+    world = spec.worldbody
+    body_rgba, dark = [0.9, 0.9, 0.92, 1.0], [0.15, 0.15, 0.18, 1.0]
+    base = world.add_body(name="robot_base", mocap=True)
+    base.add_geom(name="robot_base_body", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[config.base_radius, 0.15, 0],
+                  pos=[0, 0, 0.18], rgba=body_rgba, contype=0, conaffinity=0)
+    base.add_geom(name="robot_mast", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.05, 0.05, 0.45],
+                  pos=[-0.1, 0, 0.78], rgba=dark, contype=0, conaffinity=0)
+    base.add_geom(name="robot_shoulder", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.06, 0, 0],
+                  pos=list(config.shoulder), rgba=dark, contype=0, conaffinity=0)
+
+    head = world.add_body(name="robot_head", mocap=True)
+    head.add_geom(name="robot_head_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.05, 0.12, 0.05],
+                  pos=[-0.06, 0, 0], rgba=dark, contype=0, conaffinity=0)
+    head.add_camera(name="head", pos=[0, 0, 0], xyaxes=[0, -1, 0, 0, 0, 1], fovy=head_fovy)
+
+    world.add_body(name="robot_hand_target", mocap=True)
+    hand = world.add_body(name="robot_hand", gravcomp=1.0)
+    hand.add_freejoint(name="robot_hand")
+    plate_x = -FINGER_LENGTH - BASE_DEPTH / 4
+    half_span = GRIPPER_MAX_WIDTH / 2 + FINGER_WIDTH
+    hand.add_geom(name="robot_palm", type=mujoco.mjtGeom.mjGEOM_BOX, size=[BASE_DEPTH / 4, half_span, FINGER_HEIGHT / 2],
+                  pos=[plate_x, 0, 0], rgba=dark, mass=0.4, friction=[1.0, 0.02, 0.001])
+    hand.add_geom(name="robot_wrist", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, 0.04, 0],
+                  pos=[plate_x - 0.045, 0, 0], quat=[np.sqrt(0.5), 0, np.sqrt(0.5), 0], rgba=body_rgba,
+                  contype=0, conaffinity=0)
+    hand.add_camera(name="hand", pos=[plate_x - 0.02, 0, 0.05], xyaxes=[0, -1, 0, 0, 0, 1], fovy=hand_fovy)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        finger = hand.add_body(name=f"robot_finger_{side}", pos=[-FINGER_LENGTH / 2, 0, 0], gravcomp=1.0)
+        finger.add_joint(name=f"robot_finger_{side}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, sign, 0],
+                         range=[0.0, GRIPPER_MAX_WIDTH / 2], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                         damping=5.0, armature=0.01)
+        finger.add_geom(name=f"robot_finger_{side}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                        size=[FINGER_LENGTH / 2, FINGER_WIDTH / 2, FINGER_HEIGHT / 2],
+                        pos=[0, sign * FINGER_WIDTH / 2, 0], rgba=dark, mass=0.05,
+                        friction=[1.5, 0.05, 0.001], condim=4, solref=[0.005, 1.0])
+        spec.add_actuator(name=f"robot_finger_{side}", target=f"robot_finger_{side}",
+                          trntype=mujoco.mjtTrn.mjTRN_JOINT, gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+                          biastype=mujoco.mjtBias.mjBIAS_AFFINE, gainprm=[2000.0] + [0.0] * 9,
+                          biasprm=[0.0, -2000.0, -40.0] + [0.0] * 7, forcerange=[-40.0, 40.0],
+                          forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                          ctrlrange=[0.0, GRIPPER_MAX_WIDTH / 2], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE)
+    spec.add_equality(name="robot_hand_weld", type=mujoco.mjtEq.mjEQ_WELD, name1="robot_hand", name2="robot_hand_target",
+                      objtype=mujoco.mjtObj.mjOBJ_BODY, solref=[0.01, 1.0])

@@ -1,0 +1,100 @@
+"""RGB-D frames from the head and hand cameras, rendered headless with MuJoCo.
+
+Depth is z-depth in metres (float32, inf where nothing is seen within range); the pose is
+camera-to-world in the OpenCV convention (x right, y down, z forward), as GraspNet and the
+back-projection in `pcrgn.geometry.camera` use. Segmentation holds instance ids of the house's
+instance table (int32, 0 = floor and robot), given only when the episode allows it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from pcrgn.geometry.camera import Intrinsics, cv_pose_from_mujoco
+
+CAMERAS = ("head", "hand")
+MAX_DEPTH = 10.0
+"""Depth beyond this (metres) reads as inf, like a real sensor's range limit."""
+
+
+class SegmentationRefused(PermissionError):
+    """Ground-truth segmentation was asked for in an episode that does not allow it."""
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One capture from one camera."""
+
+    camera: str
+    rgb: np.ndarray
+    """(H, W, 3) uint8."""
+    depth: np.ndarray
+    """(H, W) float32 metres, inf where invalid."""
+    intrinsics: Intrinsics
+    pose: np.ndarray
+    """(4, 4) camera-to-world, OpenCV convention."""
+    time: float
+    """Simulated time of the capture (s)."""
+    segmentation: np.ndarray | None = None
+    """(H, W) int32 instance ids, or None when not requested."""
+    instances: dict[int, tuple[str, str]] | None = None
+    """Instance id -> (category, name) for the ids present, with the segmentation."""
+
+
+def check_camera(camera: str) -> None:
+    if camera not in CAMERAS:
+        raise ValueError(f"unknown camera {camera!r}; known: {', '.join(CAMERAS)}")
+
+
+class CameraRig:
+    """Renders frames of a model's named cameras at fixed intrinsics, reusing GL contexts."""
+
+    def __init__(self, model: mujoco.MjModel, intrinsics: dict[str, Intrinsics], geom_instance: np.ndarray):
+        self._model = model
+        self._intrinsics = intrinsics
+        self._geom_instance = np.concatenate([geom_instance, [0]]).astype(np.int32)
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        for camera, k in intrinsics.items():
+            model.cam_fovy[model.camera(camera).id] = k.fovy_deg
+
+    def intrinsics(self, camera: str) -> Intrinsics:
+        check_camera(camera)
+        return self._intrinsics[camera]
+
+    def _renderer(self, k: Intrinsics) -> mujoco.Renderer:
+        key = (k.height, k.width)
+        if key not in self._renderers:
+            self._renderers[key] = mujoco.Renderer(self._model, height=k.height, width=k.width)
+        return self._renderers[key]
+
+    def capture(self, data: mujoco.MjData, camera: str, segmentation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        """(rgb, depth, pose, segmentation or None) of `camera` in the current state."""
+        k = self.intrinsics(camera)
+        renderer = self._renderer(k)
+        camera_id = self._model.camera(camera).id
+
+        renderer.update_scene(data, camera=camera_id)
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        rgb = renderer.render().copy()
+        renderer.enable_depth_rendering()
+        depth = renderer.render().astype(np.float32)
+        renderer.disable_depth_rendering()
+        depth[(depth <= 0) | (depth > MAX_DEPTH)] = np.inf
+        instance = None
+        if segmentation:
+            renderer.enable_segmentation_rendering()
+            raw = renderer.render()
+            renderer.disable_segmentation_rendering()
+            geom = np.where(raw[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), raw[..., 0], -1)
+            instance = self._geom_instance[geom]
+        pose = cv_pose_from_mujoco(data.cam_xpos[camera_id], data.cam_xmat[camera_id].reshape(3, 3))
+        return rgb, depth, pose, instance
+
+    def close(self) -> None:
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()

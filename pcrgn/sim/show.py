@@ -1,0 +1,24 @@
+"""`pcrgn scene show`: pictures of one house from the robot's start pose."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pcrgn.geometry.camera import Intrinsics
+from pcrgn.sim.world import World, WorldConfig
+from pcrgn.viz.frames import save_frame_strip
+from pcrgn.viz.topdown import save_map
+
+
+def show_scene(seed: int, episode_seed: int, out: Path, width: int = 640, height: int = 480) -> list[Path]:
+    """Build house `seed`, start episode `episode_seed` and write the map and camera views."""
+    out.mkdir(parents=True, exist_ok=True)
+    camera = Intrinsics.default(width, height)
+    world = World(WorldConfig(head_camera=camera, hand_camera=camera))
+    world.reset(seed, episode_seed, allow_segmentation=True)
+    house = world.house
+    paths = [save_map(out / "map.png", house, world.cost_map(), robot=world.base,
+                      title=f"house {seed}: {len(house.furniture)} furniture, {len(house.objects)} objects")]
+    for name in ("head", "hand"):
+        paths.append(save_frame_strip(out / f"{name}.png", world.sensors(name, segmentation=True)))
+    return paths

@@ -1,0 +1,386 @@
+"""The simulator's narrow API, the server side of the MRGNC protocol (in-process).
+
+`World.reset(scene_seed, episode_seed)` builds (or reuses) the house and puts the robot at a
+random free start pose. The agent then asks for sensor frames and the cost map, moves the
+base through the planner, points the head, moves the hand, executes grasps and places. Every
+action advances the simulated clock (`MotionTimes`). Bad input raises a clear error before
+anything changes, so a refused request leaves the world as it was.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from pcrgn.geometry.camera import Intrinsics
+from pcrgn.geometry.grasps import GraspSet
+from pcrgn.geometry.transforms import invert_pose, is_rotation, make_pose, quat_from_matrix, wrap_angle
+from pcrgn.sim.clock import MotionTimes, SimClock
+from pcrgn.sim.costmap import CostMap
+from pcrgn.sim.house import HouseSpec, house
+from pcrgn.sim.house.generate import validate_seed
+from pcrgn.sim.manipulation import GraspOutcome, Hand, execute_grasp, release
+from pcrgn.sim.maps import SEARCH_RADIUS, house_costmap
+from pcrgn.sim.planner import UnreachableGoal, path_length, plan_path, reachable_mask
+from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, RobotConfig, ReachError, base_pose, check_reach, head_pose, stowed_hand_pose
+from pcrgn.sim.scene import Scene, build_scene
+from pcrgn.sim.sensors import CameraRig, Frame, SegmentationRefused, check_camera
+
+START_CLEARANCE = 0.5
+"""The start pose keeps at least this much from any obstacle (m)."""
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Robot, timing and camera settings of the simulator."""
+
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    """Robot geometry and arm limits."""
+    times: MotionTimes = field(default_factory=MotionTimes)
+    """The simulated clock's cost of each action."""
+    head_camera: Intrinsics = field(default_factory=Intrinsics.default)
+    """Head RGB-D camera intrinsics."""
+    hand_camera: Intrinsics = field(default_factory=Intrinsics.default)
+    """Hand RGB-D camera intrinsics."""
+
+
+@dataclass(frozen=True)
+class Move:
+    """A base motion that was carried out."""
+
+    path: np.ndarray
+    """(K, 2) waypoints from the old to the new position."""
+    length: float
+    seconds: float
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where an object was put down."""
+
+    object_index: int
+    furniture_index: int
+    position: tuple[float, float, float]
+    seconds: float
+
+
+class PlacementError(ValueError):
+    """A placement that cannot be done; the message says why."""
+
+
+class World:
+    """One simulated house with the robot in it."""
+
+    def __init__(self, config: WorldConfig | None = None):
+        self.config = config or WorldConfig()
+        self._scene: Scene | None = None
+        self._settled_qpos: np.ndarray | None = None
+        self._rig: CameraRig | None = None
+
+    # ----- episode set-up -------------------------------------------------------------------
+    def reset(self, scene_seed: int, episode_seed: int, allow_segmentation: bool = False) -> None:
+        """Build the house of `scene_seed` (reused when unchanged) and start an episode.
+
+        The episode seed draws the robot's start: a free, reachable floor position at least
+        START_CLEARANCE from obstacles, with a random heading.
+        """
+        scene_seed, episode_seed = validate_seed(scene_seed, "scene_seed"), validate_seed(episode_seed, "episode_seed")
+        if self._scene is None or self._scene.house.seed != scene_seed:
+            self._build(scene_seed)
+        scene = self.scene
+        scene.data.qpos[:] = self._settled_qpos
+        scene.data.qvel[:] = 0.0
+        scene.data.ctrl[:] = 0.0
+        self.allow_segmentation = bool(allow_segmentation)
+        self.clock = SimClock()
+        self.held: int | None = None
+        self._held_offset: np.ndarray | None = None
+        self._hand = Hand(scene)
+        x, y, yaw = self._start_pose(episode_seed)
+        self._base = np.array([x, y, yaw])
+        self._pan, self._tilt = 0.0, 0.35
+        self._hand_pose = stowed_hand_pose(base_pose(x, y, yaw), self.config.robot)
+        self._hand.open_to(GRIPPER_MAX_WIDTH)
+        self._sync()
+
+    def _build(self, scene_seed: int) -> None:
+        if self._rig is not None:
+            self._rig.close()
+        spec = house(scene_seed)
+        head, hand = self.config.head_camera, self.config.hand_camera
+        largest = (max(head.width, hand.width), max(head.height, hand.height))
+        self._scene = build_scene(spec, self.config.robot, head.fovy_deg, hand.fovy_deg, largest)
+        self._settled_qpos = self._scene.data.qpos.copy()
+        self._costmap = house_costmap(spec.bounds, spec.walls, spec.furniture)
+        self._reachable = reachable_mask(self._costmap, spec.doorways[0].center)
+        self._rig = CameraRig(self._scene.model, {"head": head, "hand": hand}, self._scene.geom_instance)
+
+    def _start_pose(self, episode_seed: int) -> tuple[float, float, float]:
+        rng = np.random.default_rng([self.house.seed, episode_seed, 0x57A27])
+        costmap = self._costmap
+        rows, cols = np.nonzero(self._reachable)
+        for _ in range(10_000):
+            k = int(rng.integers(len(rows)))
+            x, y = costmap.cell_to_world(rows[k], cols[k])
+            if costmap.clearance((x, y)) >= START_CLEARANCE + costmap.robot_radius:
+                return float(x), float(y), float(rng.uniform(-np.pi, np.pi))
+        raise RuntimeError(f"house {self.house.seed}: no free start pose")
+
+    # ----- state ----------------------------------------------------------------------------
+    @property
+    def scene(self) -> Scene:
+        if self._scene is None:
+            raise RuntimeError("call reset(scene_seed, episode_seed) before anything else")
+        return self._scene
+
+    @property
+    def house(self) -> HouseSpec:
+        return self.scene.house
+
+    def cost_map(self) -> CostMap:
+        """The house's occupancy grid, inflated by the robot radius, as MRGNC gives it."""
+        self.scene
+        return self._costmap
+
+    @property
+    def base(self) -> tuple[float, float, float]:
+        """The base's (x, y, yaw) in the world."""
+        x, y, yaw = self._base
+        return float(x), float(y), float(yaw)
+
+    @property
+    def head(self) -> tuple[float, float]:
+        """The head's (pan, tilt) in radians."""
+        return self._pan, self._tilt
+
+    def hand_pose(self) -> np.ndarray:
+        return self._hand_pose.copy()
+
+    def object_position(self, index: int) -> np.ndarray:
+        """The centre of object `index` (server side: the rules and privileged agents use it)."""
+        return self.scene.object_pose(index)[0]
+
+    def _base_matrix(self) -> np.ndarray:
+        return base_pose(*self._base)
+
+    def _sync(self) -> None:
+        """Push the robot's state into the MuJoCo mocap bodies and recompute kinematics."""
+        scene, data = self.scene, self.scene.data
+        base = self._base_matrix()
+        for name, pose in (("robot_base", base), ("robot_head", head_pose(base, self._pan, self._tilt, self.config.robot))):
+            mocap = scene.model.body(name).mocapid[0]
+            data.mocap_pos[mocap] = pose[:3, 3]
+            data.mocap_quat[mocap] = quat_from_matrix(pose[:3, :3])
+        self._hand.teleport(self._hand_pose)
+        if self.held is not None:
+            self._carry()
+        mujoco.mj_forward(scene.model, data)
+
+    def _carry(self) -> None:
+        """Keep the held object fixed in the hand while the robot moves kinematically."""
+        scene = self.scene
+        pose = self._hand_pose @ self._held_offset
+        address, dof = scene.object_qpos[self.held], scene.object_dof[self.held]
+        scene.data.qpos[address : address + 3] = pose[:3, 3]
+        scene.data.qpos[address + 3 : address + 7] = quat_from_matrix(pose[:3, :3])
+        scene.data.qvel[dof : dof + 6] = 0.0
+
+    # ----- sensing --------------------------------------------------------------------------
+    def sensors(self, camera: str, segmentation: bool = False) -> Frame:
+        """One RGB-D frame of `camera` ("head" or "hand"); segmentation only where allowed."""
+        check_camera(camera)
+        if segmentation and not self.allow_segmentation:
+            raise SegmentationRefused("ground-truth segmentation is not allowed in this episode (normal mode)")
+        rgb, depth, pose, instance = self._rig.capture(self.scene.data, camera, segmentation)
+        self.clock.advance(self.config.times.capture, f"capture:{camera}")
+        table = None
+        if instance is not None:
+            entries = self.house.instances
+            table = {int(i): (entries[i - 1].category, entries[i - 1].name) for i in np.unique(instance) if i > 0}
+        return Frame(camera, rgb, depth, self._rig.intrinsics(camera), pose, self.clock.now, instance, table)
+
+    # ----- motion ---------------------------------------------------------------------------
+    def move_to(self, x: float, y: float, yaw: float) -> Move:
+        """Drive the base along the planner's path to (x, y), then turn to `yaw`."""
+        goal = _finite("move_to pose", (x, y, yaw))
+        costmap = self.cost_map()
+        if not costmap.in_bounds(goal[:2]):
+            raise UnreachableGoal(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is outside the map")
+        path = plan_path(costmap, self._base[:2], goal[:2])
+        seconds = self._drive_time(path, float(goal[2]))
+        self._base = goal.copy()
+        self._base[2] = wrap_angle(goal[2])
+        self._hand_pose = stowed_hand_pose(self._base_matrix(), self.config.robot)
+        self._sync()
+        self.clock.advance(seconds, "move_to")
+        return Move(path, path_length(path), seconds)
+
+    def _drive_time(self, path: np.ndarray, final_yaw: float) -> float:
+        """Turn to each segment, drive it, and turn to the final heading, at the robot's limits."""
+        times = self.config.times
+        heading, turning, length = float(self._base[2]), 0.0, 0.0
+        for a, b in zip(path[:-1], path[1:]):
+            step = b - a
+            if np.linalg.norm(step) < 1e-9:
+                continue
+            direction = float(np.arctan2(step[1], step[0]))
+            turning += abs(wrap_angle(direction - heading))
+            heading, length = direction, length + float(np.linalg.norm(step))
+        turning += abs(wrap_angle(final_yaw - heading))
+        return length / times.base_speed + turning / times.base_turn_rate
+
+    def look(self, pan: float, tilt: float) -> float:
+        """Point the head camera; returns the seconds it took."""
+        pan, tilt = _finite("look angles", (pan, tilt))
+        robot = self.config.robot
+        if abs(pan) > robot.pan_limit:
+            raise ValueError(f"pan {pan:.2f} rad outside +-{robot.pan_limit}")
+        if not robot.tilt_range[0] <= tilt <= robot.tilt_range[1]:
+            raise ValueError(f"tilt {tilt:.2f} rad outside {robot.tilt_range}")
+        seconds = max(abs(pan - self._pan), abs(tilt - self._tilt)) / self.config.times.head_rate
+        self._pan, self._tilt = float(pan), float(tilt)
+        self._sync()
+        self.clock.advance(seconds, "look")
+        return seconds
+
+    def move_hand(self, pose: np.ndarray) -> float:
+        """Move the hand (gripper frame, fingertips' origin) to a world pose within reach."""
+        pose = _pose("hand pose", pose)
+        check_reach(self._base_matrix(), pose, self.config.robot)
+        seconds = self._hand_time(pose)
+        self._hand_pose = pose
+        self._sync()
+        self.clock.advance(seconds, "move_hand")
+        return seconds
+
+    def stow_hand(self) -> float:
+        """Bring the hand back to its rest pose in front of the base."""
+        return self.move_hand(stowed_hand_pose(self._base_matrix(), self.config.robot))
+
+    def _hand_time(self, target: np.ndarray) -> float:
+        times = self.config.times
+        distance = float(np.linalg.norm(target[:3, 3] - self._hand_pose[:3, 3]))
+        relative = self._hand_pose[:3, :3].T @ target[:3, :3]
+        angle = float(np.arccos(np.clip((np.trace(relative) - 1) / 2, -1.0, 1.0)))
+        return max(distance / times.hand_speed, angle / times.hand_turn_rate)
+
+    # ----- manipulation ---------------------------------------------------------------------
+    def execute_grasp(self, grasps: GraspSet | np.ndarray, frame: np.ndarray | None = None) -> GraspOutcome:
+        """Physically execute the first grasp of `grasps` (world frame, or `frame`-to-world).
+
+        Refused (ReachError / ValueError) before anything moves when the grasp is malformed or
+        its pre-grasp, grasp or lift pose is out of the arm's reach.
+        """
+        if self.held is not None:
+            raise ValueError("the gripper already holds an object; place it first")
+        grasps = grasps if isinstance(grasps, GraspSet) else GraspSet(grasps)
+        if len(grasps) == 0:
+            raise ValueError("no grasp given")
+        grasp = grasps[0] if frame is None else grasps[0].transformed(_pose("grasp frame", frame))
+        grasp.validate(GRIPPER_MAX_WIDTH)
+        target = grasp.hand_poses()[0]
+        base = self._base_matrix()
+        for name, offset in (("pre-grasp", -0.10 * target[:3, 0]), ("grasp", np.zeros(3)), ("lift", np.array([0, 0, 0.15]))):
+            pose = target.copy()
+            pose[:3, 3] += offset
+            try:
+                check_reach(base, pose, self.config.robot)
+            except ReachError as error:
+                raise ReachError(f"{name} pose: {error}") from None
+        reach_seconds = self._hand_time(target)
+        outcome = execute_grasp(self._hand, target, float(grasp.widths[0]))
+        self._hand_pose = self._hand.pose()
+        if outcome.lifted:
+            self.held = outcome.object_index
+            position, rotation = self.scene.object_pose(self.held)
+            self._held_offset = invert_pose(self._hand_pose) @ make_pose(rotation, position)
+        else:
+            release(self._hand)
+        self.clock.advance(reach_seconds + outcome.seconds + self.config.times.grasp_close, "grasp")
+        return outcome
+
+    def place(self, object_index: int | None = None) -> Placement:
+        """Put an object on the nearest table within SEARCH_RADIUS (2-D) of the base.
+
+        With no argument the held object is put down; `object_index` instead teleports that
+        object onto the table, as the MRGNC server does after a scored grasp.
+        """
+        if object_index is None:
+            if self.held is None:
+                raise PlacementError("nothing is held: grasp an object first or name the object to place")
+            index = self.held
+        else:
+            if not 0 <= object_index < len(self.house.objects):
+                raise PlacementError(f"object index {object_index} out of range 0..{len(self.house.objects) - 1}")
+            index = int(object_index)
+        surface, spot = self._free_table_spot(index)
+        scene = self.scene
+        model = scene.object_models[index]
+        position = np.array([spot[0], spot[1], surface.height - model.bottom_z + 0.002])
+        address, dof = scene.object_qpos[index], scene.object_dof[index]
+        scene.data.qpos[address : address + 3] = position
+        _, rotation = scene.object_pose(index)
+        yaw = float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+        scene.data.qpos[address + 3 : address + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        scene.data.qvel[dof : dof + 6] = 0.0
+        if self.held is not None:
+            self.held, self._held_offset = None, None
+        self._hand.open_to(GRIPPER_MAX_WIDTH)
+        self._hand_pose = stowed_hand_pose(self._base_matrix(), self.config.robot)
+        self._sync()
+        self._hand.wait(0.3)
+        self.clock.advance(self.config.times.place, "place")
+        return Placement(index, surface.furniture_index, tuple(float(v) for v in position), self.config.times.place)
+
+    def _free_table_spot(self, index: int):
+        """The nearest table surface in reach and the free spot on it closest to the base."""
+        base_xy = self._base[:2]
+        tables = []
+        for surface in self.house.support_surfaces():
+            if self.house.furniture[surface.furniture_index].category != "table":
+                continue
+            x0, y0, x1, y1 = surface.rect
+            nearest = np.clip(base_xy, [x0, y0], [x1, y1])
+            distance = float(np.linalg.norm(nearest - base_xy))
+            if distance < SEARCH_RADIUS:
+                tables.append((distance, surface))
+        if not tables:
+            raise PlacementError(f"no table within {SEARCH_RADIUS} m of the base at ({base_xy[0]:.2f}, {base_xy[1]:.2f})")
+        model = self.scene.object_models[index]
+        radius = float(np.hypot(*model.extents[:2]) / 2)
+        others = [(self.object_position(i), float(np.hypot(*m.extents[:2]) / 2))
+                  for i, m in enumerate(self.scene.object_models) if i != index]
+        for _, surface in sorted(tables, key=lambda item: item[0]):
+            x0, y0, x1, y1 = surface.rect
+            xs = np.arange(x0 + radius + 0.03, x1 - radius - 0.03, 0.02)
+            ys = np.arange(y0 + radius + 0.03, y1 - radius - 0.03, 0.02)
+            if len(xs) == 0 or len(ys) == 0:
+                continue
+            grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+            free = np.ones(len(grid), dtype=bool)
+            for position, other_radius in others:
+                if abs(position[2] - surface.height) < 0.3:
+                    free &= np.linalg.norm(grid - position[:2], axis=1) > radius + other_radius + 0.03
+            if free.any():
+                candidates = grid[free]
+                return surface, candidates[np.argmin(np.linalg.norm(candidates - base_xy, axis=1))]
+        raise PlacementError("every table in reach is full")
+
+
+def _finite(what: str, values) -> np.ndarray:
+    array = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{what} must be finite, got {array.tolist()}")
+    return array
+
+
+def _pose(what: str, pose) -> np.ndarray:
+    pose = _finite(what, pose)
+    if pose.shape != (4, 4):
+        raise ValueError(f"{what} must be a 4x4 matrix, got shape {pose.shape}")
+    if not is_rotation(pose[:3, :3], atol=1e-4):
+        raise ValueError(f"{what} has a rotation part that is not a rotation matrix")
+    return pose
+

@@ -1,0 +1,1 @@
+"""Pictures: top-down maps, camera strips, and (later) grasp renders and animations."""
