@@ -144,4 +144,5 @@ def add_robot(spec: mujoco.MjSpec, config: RobotConfig, head_fovy: float, hand_f
                           forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
                           ctrlrange=[0.0, GRIPPER_MAX_WIDTH / 2], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE)
     spec.add_equality(name="robot_hand_weld", type=mujoco.mjtEq.mjEQ_WELD, name1="robot_hand", name2="robot_hand_target",
-                      objtype=mujoco.mjtObj.mjOBJ_BODY, solref=[0.01, 1.0])
+                      objtype=mujoco.mjtObj.mjOBJ_BODY, solref=[0.005, 1.0],
+                      data=[0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0])
