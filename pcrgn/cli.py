@@ -26,5 +26,22 @@ def scene_show(
         typer.echo(f"wrote {path}")
 
 
+@scene_app.command("bench")
+def scene_bench(
+    seeds: str = typer.Option("0,1,2,3,4", help="Comma-separated scene seeds to time."),
+    repeats: int = typer.Option(20, help="Repeats per frame timing (the median is kept)."),
+    out: Path = typer.Option(Path("out/bench_sim.json"), help="Where to write the timings (JSON)."),
+) -> None:
+    """Time house generation, build and settle, frames and physics; print and save them."""
+    import json
+
+    from pcrgn.sim.benchmark import benchmark_simulator
+
+    result = benchmark_simulator([int(s) for s in seeds.split(",")], repeats)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2))
+    typer.echo(json.dumps(result, indent=2))
+
+
 if __name__ == "__main__":
     app()

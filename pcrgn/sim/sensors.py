@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from pcrgn.geometry.camera import Intrinsics, cv_pose_from_mujoco
+from pcrgn.sim.render import OffscreenRenderer
 
 CAMERAS = ("head", "hand")
 MAX_DEPTH = 10.0
@@ -56,7 +57,7 @@ class CameraRig:
         self._model = model
         self._intrinsics = intrinsics
         self._geom_instance = np.concatenate([geom_instance, [0]]).astype(np.int32)
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._renderers: dict[tuple[int, int], OffscreenRenderer] = {}
         for camera, k in intrinsics.items():
             model.cam_fovy[model.camera(camera).id] = k.fovy_deg
 
@@ -64,10 +65,10 @@ class CameraRig:
         check_camera(camera)
         return self._intrinsics[camera]
 
-    def _renderer(self, k: Intrinsics) -> mujoco.Renderer:
-        key = (k.height, k.width)
+    def _renderer(self, k: Intrinsics) -> OffscreenRenderer:
+        key = (k.width, k.height)
         if key not in self._renderers:
-            self._renderers[key] = mujoco.Renderer(self._model, height=k.height, width=k.width)
+            self._renderers[key] = OffscreenRenderer(self._model, k.width, k.height)
         return self._renderers[key]
 
     def capture(self, data: mujoco.MjData, camera: str, segmentation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
@@ -76,21 +77,9 @@ class CameraRig:
         renderer = self._renderer(k)
         camera_id = self._model.camera(camera).id
 
-        renderer.update_scene(data, camera=camera_id)
-        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-        rgb = renderer.render().copy()
-        renderer.enable_depth_rendering()
-        depth = renderer.render().astype(np.float32)
-        renderer.disable_depth_rendering()
+        rgb, depth, geom = renderer.render(data, camera_id)
         depth[(depth <= 0) | (depth > MAX_DEPTH)] = np.inf
-        instance = None
-        if segmentation:
-            renderer.enable_segmentation_rendering()
-            raw = renderer.render()
-            renderer.disable_segmentation_rendering()
-            geom = np.where(raw[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), raw[..., 0], -1)
-            instance = self._geom_instance[geom]
+        instance = self._geom_instance[geom] if segmentation else None
         pose = cv_pose_from_mujoco(data.cam_xpos[camera_id], data.cam_xmat[camera_id].reshape(3, 3))
         return rgb, depth, pose, instance
 

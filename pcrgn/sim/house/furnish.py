@@ -34,18 +34,25 @@ be the placement goal."""
 TRIES = 40
 
 
-def furnish_room(room: Room, doorways: tuple[Doorway, ...], rng: np.random.Generator) -> list[PlacedFurniture]:
-    """Place the furniture of one room; a piece with no valid spot after TRIES is left out.
+def furnish_room(room: Room, doorways: tuple[Doorway, ...], rng: np.random.Generator) -> list[PlacedFurniture] | None:
+    """Place the furniture of one room, the required pieces first.
 
-    A required piece (fewest >= 1) is still placed whenever any spot fits it.
+    An optional piece with no valid spot after TRIES is left out; a required one (fewest >= 1)
+    that finds none makes the whole room fail (None), and the caller furnishes again.
     """
     placed: list[PlacedFurniture] = []
     keep_out = [_door_zone(door) for door in doorways if room.name in door.rooms]
-    for category, fewest, most in ROOM_CONTENTS[room.name]:
-        for _ in range(int(rng.integers(fewest, most + 1))):
-            piece = _place_one(category, room, placed, keep_out, rng)
-            if piece is not None:
-                placed.extend(piece)
+    contents = ROOM_CONTENTS[room.name]
+    counts = [int(rng.integers(fewest, most + 1)) for _, fewest, most in contents]
+    required = [(category, fewest) for category, fewest, _ in contents]
+    optional = [(category, count - fewest) for (category, fewest, _), count in zip(contents, counts)]
+    for must, batch in ((True, required), (False, optional)):
+        for category, count in batch:
+            for _ in range(count):
+                piece = _place_one(category, room, placed, keep_out, rng)
+                if piece is None and must:
+                    return None
+                placed.extend(piece or [])
     return placed
 
 

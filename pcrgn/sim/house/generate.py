@@ -1,7 +1,8 @@
 """`house(seed)`: layout, then furniture, then objects, all from one seeded random stream.
 
-A furnished house whose rooms the robot cannot all reach (furniture closing a passage) is
-furnished again from the same stream, so the result stays a pure function of the seed.
+A furnished house that lacks a required piece, or whose rooms the robot cannot all reach
+(furniture closing a passage), is furnished again from the same stream; a layout that fails
+FURNISH_ATTEMPTS times is drawn anew. The result stays a pure function of the seed.
 """
 
 from __future__ import annotations
@@ -11,12 +12,13 @@ import numpy as np
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.house.furnish import furnish_room
 from pcrgn.sim.house.layout import make_layout
-from pcrgn.sim.house.populate import populate_room
+from pcrgn.sim.house.populate import populate_house
 from pcrgn.sim.house.spec import HouseSpec
 from pcrgn.sim.maps import SEARCH_RADIUS, house_costmap, reach_distance
 from pcrgn.sim.planner import reachable_mask
 
-FURNISH_ATTEMPTS = 20
+FURNISH_ATTEMPTS = 8
+LAYOUT_ATTEMPTS = 10
 REACH_MARGIN = 0.1
 """Objects are placed only where the robot can stand this much closer than SEARCH_RADIUS."""
 
@@ -32,15 +34,19 @@ def house(seed: int) -> HouseSpec:
     """The house of `seed`: four rooms, furniture by room type, objects on support surfaces."""
     seed = validate_seed(seed)
     rng = np.random.default_rng([seed, 0x40C5E])
-    layout = make_layout(rng)
-    for _ in range(FURNISH_ATTEMPTS):
-        furniture = tuple(p for room in layout.rooms for p in furnish_room(room, layout.doorways, rng))
+    for _ in range(LAYOUT_ATTEMPTS * FURNISH_ATTEMPTS):
+        if _ % FURNISH_ATTEMPTS == 0:
+            layout = make_layout(rng)
+        rooms = [furnish_room(room, layout.doorways, rng) for room in layout.rooms]
+        if any(pieces is None for pieces in rooms):
+            continue
+        furniture = tuple(p for pieces in rooms for p in pieces)
         costmap = house_costmap(layout.bounds, layout.walls, furniture)
         reachable = _connected_floor(costmap, layout)
         if reachable is not None:
             break
     else:
-        raise RuntimeError(f"house {seed}: no furnishing left every room reachable")
+        raise RuntimeError(f"house {seed}: no layout and furnishing left every room reachable")
 
     distance = reach_distance(costmap, reachable)
 
@@ -48,9 +54,7 @@ def house(seed: int) -> HouseSpec:
         return distance(x, y, z) < SEARCH_RADIUS - REACH_MARGIN
 
     spec = HouseSpec(seed, layout.bounds, layout.rooms, layout.walls, layout.doorways, furniture, ())
-    surfaces = spec.support_surfaces()
-    taken: dict = {}
-    objects = tuple(o for room in layout.rooms for o in populate_room(room, furniture, surfaces, can_reach, rng, taken))
+    objects = tuple(populate_house(layout.rooms, furniture, spec.support_surfaces(), can_reach, rng))
     return HouseSpec(seed, layout.bounds, layout.rooms, layout.walls, layout.doorways, furniture, objects)
 
 

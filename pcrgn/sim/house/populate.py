@@ -1,4 +1,4 @@
-"""Object placement: categories by room prior, a surface by furniture prior, a free spot on it.
+"""Object placement: a category, a room by its room prior, a surface by its furniture prior, a free spot.
 
 Each object stands upright in its rest pose at a random yaw, at least `SPACING` from its
 neighbours on the same surface and inside the surface by its own radius, and only where the
@@ -24,26 +24,29 @@ EDGE_MARGIN = 0.03
 DROP = 0.002
 """Objects start this far above their surface and settle onto it (m)."""
 
-OBJECTS_PER_ROOM = (4, 7)
+OBJECTS_PER_HOUSE = (18, 28)
 
 Reachable = Callable[[float, float, float], bool]
 """Whether the robot can stand within the search distance of the point (x, y, z)."""
 
 
-def populate_room(
-    room: Room,
+def populate_house(
+    rooms: tuple[Room, ...],
     furniture: tuple[PlacedFurniture, ...],
     surfaces: list[SupportSurface],
     reachable: Reachable,
     rng: np.random.Generator,
-    taken: dict[tuple[int, int], list[tuple[float, float, float]]],
 ) -> list[ObjectPlacement]:
-    """Objects for one room. `taken` maps a surface to the discs (x, y, r) already on it."""
-    in_room = [s for s in surfaces if furniture[s.furniture_index].room == room.name]
-    weights = np.array([ROOM_PRIOR[c][room.name] for c in CATEGORIES])
+    """The house's objects: each a uniformly drawn category, put in a room drawn from that
+    category's room prior, on a surface drawn from its furniture prior."""
+    taken: dict[tuple[int, int], list[tuple[float, float, float]]] = {}
     placements = []
-    for _ in range(int(rng.integers(OBJECTS_PER_ROOM[0], OBJECTS_PER_ROOM[1] + 1))):
-        category = CATEGORIES[int(rng.choice(len(CATEGORIES), p=weights / weights.sum()))]
+    for _ in range(int(rng.integers(OBJECTS_PER_HOUSE[0], OBJECTS_PER_HOUSE[1] + 1))):
+        category = CATEGORIES[int(rng.integers(len(CATEGORIES)))]
+        prior = ROOM_PRIOR[category]
+        weights = np.array([prior[room.name] for room in rooms])
+        room = rooms[int(rng.choice(len(rooms), p=weights / weights.sum()))]
+        in_room = [s for s in surfaces if furniture[s.furniture_index].room == room.name]
         seed = int(rng.integers(0, 2**31 - 1))
         placement = _place_object(category, seed, room, furniture, in_room, reachable, rng, taken)
         if placement is not None:
