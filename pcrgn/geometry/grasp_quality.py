@@ -27,7 +27,8 @@ from pcrgn.geometry.pointcloud import voxel_downsample
 FRICTION_COEFFICIENTS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.6, 1.8)
 NO_FORCE_CLOSURE = 2.0
 LINE_RADIUS = 0.002  # m: how close to the closing line a model point must be to be touched
-NORMAL_COS = float(np.cos(np.deg2rad(30.0)))  # S_n: |n . a| must exceed this
+NORMAL_COS = float(np.cos(np.deg2rad(30.0)))  # S_n: |n . a| must exceed this (+ _COS_TOL)
+_COS_TOL = 1e-12  # an angle of exactly 30 deg (common on faceted models) is out, whatever the rounding
 S_N_CAP = 500
 MAX_GRASPS = 10
 _ANGLE_TOL = 1e-9  # rad: float slack so an angle exactly at arctan(mu) passes, as intended
@@ -76,6 +77,16 @@ class ObjectModelPoints:
     def tree(self) -> cKDTree:
         return cKDTree(self.points)
 
+    @cached_property
+    def columns(self) -> np.ndarray:
+        """(3, M) contiguous coordinates (per-axis gathers are much faster than row gathers)."""
+        return np.ascontiguousarray(self.points.T)
+
+    @cached_property
+    def normal_columns(self) -> np.ndarray:
+        """(3, M) contiguous normal components."""
+        return np.ascontiguousarray(self.normals.T)
+
     def collision_points(self, voxel_size: float) -> np.ndarray:
         """The points voxel-downsampled at `voxel_size` (cached), as the collision test sees them."""
         key = float(voxel_size)
@@ -117,33 +128,40 @@ def _checked(grasps: GraspSet | np.ndarray) -> GraspSet:
 
 
 def _box_pairs(model: ObjectModelPoints, rot: np.ndarray, origin: np.ndarray, lo: np.ndarray,
-               hi: np.ndarray, cell: float, prefilter=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+               hi: np.ndarray, cell: float,
+               aligned_to: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(grasp index, point index, local coordinates) of each model point in each grasp's box.
 
     Grasp i's box is lo[i] <= (p - origin[i]) @ rot[i] <= hi[i] (closed). It is covered by cubes of
     side `cell`; one dual-tree ball query per cube finds candidates, and a pair is kept only at the
     cube that owns the point, so no pair repeats. Pairs just outside the box may remain: callers
-    apply their exact masks to the local coordinates. `prefilter(grasp index, point index) -> bool`
-    drops pairs early, before the costly local coordinates.
+    apply their exact masks to the local coordinates. With `aligned_to` (N, 3), only points whose
+    normal is within 30 deg of that line (S_n's test) are kept, early, before the costly local
+    coordinates.
     """
     n_cells = np.maximum(np.ceil((hi - lo) / cell).astype(np.int64), 1)
     counts = n_cells.prod(axis=1)
     gid = np.repeat(np.arange(len(rot)), counts)
     k = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
     ny, nz = n_cells[gid, 1], n_cells[gid, 2]
-    index = np.stack([k // (ny * nz), (k // nz) % ny, k % nz], axis=1)
-    centres = origin[gid] + np.einsum("nij,nj->ni", rot[gid], lo[gid] + (index + 0.5) * cell)
+    index = np.stack([k // (ny * nz), (k // nz) % ny, k % nz])  # (3, cells): each cell's cube
+    centres = origin[gid] + np.einsum("nij,jn->ni", rot[gid], lo[gid].T + (index + 0.5) * cell)
     radius = 0.5 * np.sqrt(3.0) * cell + 1e-12
-    pairs = cKDTree(centres).sparse_distance_matrix(model.tree, radius, output_type="ndarray")
-    ci, pj = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+    pairs = model.tree.sparse_distance_matrix(cKDTree(centres), radius, output_type="ndarray")
+    pj, ci = pairs["i"], pairs["j"]
     g = gid[ci]
-    if prefilter is not None:
-        keep = prefilter(g, pj)
+    if aligned_to is not None:
+        axis, nc = np.ascontiguousarray(aligned_to.T), model.normal_columns
+        keep = np.abs(sum(nc[k][pj] * axis[k][g] for k in range(3))) > NORMAL_COS + _COS_TOL
         ci, pj, g = ci[keep], pj[keep], g[keep]
-    local = np.einsum("nj,nji->ni", model.points[pj] - origin[g], rot[g])
-    owner = np.clip(np.floor((local - lo[g]) / cell).astype(np.int64), 0, n_cells[g] - 1)
-    keep = np.all(owner == index[ci], axis=1)
-    return g[keep], pj[keep], local[keep]
+    # Column-wise from here on: 1-D gathers from contiguous arrays are far faster than row gathers.
+    rc, oc, lc, top = (np.ascontiguousarray(a.T) for a in (rot.reshape(-1, 9), origin, lo, n_cells - 1))
+    offset = [model.columns[j][pj] - oc[j][g] for j in range(3)]
+    local = [sum(offset[j] * rc[3 * j + k][g] for j in range(3)) for k in range(3)]
+    keep = np.ones(len(g), dtype=bool)
+    for k in range(3):
+        keep &= np.clip(np.floor((local[k] - lc[k][g]) / cell), 0, top[k][g]) == index[k][ci]
+    return g[keep], pj[keep], np.stack([x[keep] for x in local], axis=1)
 
 
 def _chunks(n: int, size: int = _CHUNK_GRASPS):
@@ -164,11 +182,14 @@ def collision_free(grasps: GraspSet, model: ObjectModelPoints, gripper: GripperM
         x, y, z = p[..., 0], p[..., 1], p[..., 2]
         in_height = (z > -h / 2) & (z < h / 2)
         in_span = (y > -(w / 2 + fw)) & (y < w / 2 + fw)
-        fingers = (x > d - L) & (x < d) & (((y > -(w / 2 + fw)) & (y < -w / 2)) | ((y < w / 2 + fw) & (y > w / 2)))
+        left = (y > -(w / 2 + fw)) & (y < -w / 2)
+        right = (y < w / 2 + fw) & (y > w / 2)
+        fingers = (x > d - L) & (x < d) & (left | right)
         bottom = (x <= d - L) & (x > d - L - fw) & in_span
         shifting = (x <= d - L - fw) & (x > d - L - fw - approach) & in_span
         hits = (in_height & (fingers | bottom | shifting)).sum(axis=1)
-        volume = (2 * h * L * fw + h * (w + 2 * fw) * fw + h * (w + 2 * fw) * approach).ravel() / gripper.voxel_size ** 3
+        volume = (2 * h * L * fw + h * (w + 2 * fw) * fw + h * (w + 2 * fw) * approach).ravel()
+        volume = volume / gripper.voxel_size ** 3
         out[sl] = ~(hits / (volume + 1e-6) > gripper.collision_thresh)
     return out
 
@@ -211,7 +232,7 @@ def force_closure_coefficient(grasps: GraspSet, model: ObjectModelPoints, grippe
         g, j, s = g[on], j[on], s[on]
         if len(g) == 0:
             continue
-        order = np.lexsort((s, g))
+        order = np.lexsort((j, s, g))  # ties in s: jaw 1 takes the highest point index, jaw 2 the lowest
         g, j, s = g[order], j[order], s[order]
         first = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
         last = np.r_[first[1:] - 1, len(g) - 1]
@@ -234,7 +255,7 @@ def force_closure_coefficient(grasps: GraspSet, model: ObjectModelPoints, grippe
 
 def normal_aligned_count(grasps: GraspSet, model: ObjectModelPoints) -> np.ndarray:
     """(N,) int S_n: model points with 0 <= x <= d, |y| <= w/2, |z| <= h/2 in the grasp frame whose
-    normal makes an unsigned angle < 30 deg with the approach axis (|n . a| > cos 30 deg)."""
+    normal makes an unsigned angle < 30 deg with the approach axis (|n . a| > cos 30 deg + 1e-12)."""
     grasps = _checked(grasps)
     out = np.zeros(len(grasps), dtype=np.int64)
     for sl in _chunks(len(grasps)):
@@ -242,12 +263,7 @@ def normal_aligned_count(grasps: GraspSet, model: ObjectModelPoints) -> np.ndarr
         w, h, d = grasps.widths[sl], grasps.heights[sl], grasps.depths[sl]
         lo = np.stack([np.minimum(d, 0.0), -w / 2, -h / 2], axis=1)
         hi = np.stack([np.maximum(d, 0.0), w / 2, h / 2], axis=1)
-        approach = rot[:, :, 0]
-
-        def aligned(g: np.ndarray, j: np.ndarray) -> np.ndarray:
-            return np.abs(np.einsum("ni,ni->n", model.normals[j], approach[g])) > NORMAL_COS
-
-        g, _, p = _box_pairs(model, rot, t, lo, hi, _CELL_SN, prefilter=aligned)
+        g, _, p = _box_pairs(model, rot, t, lo, hi, _CELL_SN, aligned_to=rot[:, :, 0])
         inside = ((p[:, 0] >= 0) & (p[:, 0] <= d[g]) & (np.abs(p[:, 1]) <= w[g] / 2)
                   & (np.abs(p[:, 2]) <= h[g] / 2))
         out[sl] = np.bincount(g[inside], minlength=len(rot))

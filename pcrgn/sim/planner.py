@@ -61,6 +61,19 @@ def plan_path(costmap: CostMap, start_xy: Sequence[float], goal_xy: Sequence[flo
     return _shortcut(costmap, raw)
 
 
+def path_distances(costmap: CostMap, start_xy: Sequence[float]) -> np.ndarray:
+    """(H, W) grid path length (m) from the start's cell to every cell; inf where unreachable.
+
+    Eight-connected moves without corner cutting, so it slightly overestimates the smoothed
+    path that `plan_path` returns; use it to choose among goals, then plan to the chosen one.
+    """
+    start = _finite_point(start_xy, "start_xy")
+    row, col = _free_start_cell(costmap, start)
+    width = costmap.shape[1]
+    distances = csgraph.dijkstra(_graph(costmap), directed=False, indices=row * width + col)
+    return distances.reshape(costmap.shape) * costmap.resolution
+
+
 def path_length(path: np.ndarray) -> float:
     """Total Euclidean length of a (K, 2) polyline."""
     path = np.asarray(path, dtype=np.float64)

@@ -8,8 +8,6 @@ instance table (int32, 0 = floor and robot), given only when the episode allows 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 
@@ -23,26 +21,6 @@ MAX_DEPTH = 10.0
 
 class SegmentationRefused(PermissionError):
     """Ground-truth segmentation was asked for in an episode that does not allow it."""
-
-
-@dataclass(frozen=True)
-class Frame:
-    """One capture from one camera."""
-
-    camera: str
-    rgb: np.ndarray
-    """(H, W, 3) uint8."""
-    depth: np.ndarray
-    """(H, W) float32 metres, inf where invalid."""
-    intrinsics: Intrinsics
-    pose: np.ndarray
-    """(4, 4) camera-to-world, OpenCV convention."""
-    time: float
-    """Simulated time of the capture (s)."""
-    segmentation: np.ndarray | None = None
-    """(H, W) int32 instance ids, or None when not requested."""
-    instances: dict[int, tuple[str, str]] | None = None
-    """Instance id -> (category, name) for the ids present, with the segmentation."""
 
 
 def check_camera(camera: str) -> None:

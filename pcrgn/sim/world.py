@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from pcrgn.geometry.camera import Intrinsics
+from pcrgn.geometry.camera import Intrinsics, cv_pose_from_mujoco
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import invert_pose, is_rotation, make_pose, quat_from_matrix, wrap_angle
 from pcrgn.sim.clock import MotionTimes, SimClock
@@ -26,7 +26,8 @@ from pcrgn.sim.maps import SEARCH_RADIUS, house_costmap
 from pcrgn.sim.planner import UnreachableGoal, path_length, plan_path, reachable_mask
 from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, RobotConfig, ReachError, base_pose, check_reach, head_pose, stowed_hand_pose
 from pcrgn.sim.scene import Scene, build_scene
-from pcrgn.sim.sensors import CameraRig, Frame, SegmentationRefused, check_camera
+from pcrgn.geometry.frame import Frame
+from pcrgn.sim.sensors import CameraRig, SegmentationRefused, check_camera
 
 START_CLEARANCE = 0.5
 """The start pose keeps at least this much from any obstacle (m)."""
@@ -157,6 +158,13 @@ class World:
 
     def hand_pose(self) -> np.ndarray:
         return self._hand_pose.copy()
+
+    def camera_pose(self, camera: str) -> np.ndarray:
+        """The camera-to-world pose (OpenCV convention) of `camera` now, without capturing."""
+        check_camera(camera)
+        camera_id = self.scene.model.camera(camera).id
+        data = self.scene.data
+        return cv_pose_from_mujoco(data.cam_xpos[camera_id], data.cam_xmat[camera_id].reshape(3, 3))
 
     def object_position(self, index: int) -> np.ndarray:
         """The centre of object `index` (server side: the rules and privileged agents use it)."""
@@ -301,11 +309,12 @@ class World:
         self.clock.advance(reach_seconds + outcome.seconds + self.config.times.grasp_close, "grasp")
         return outcome
 
-    def place(self, object_index: int | None = None) -> Placement:
+    def place(self, object_index: int | None = None, room: str | None = None) -> Placement:
         """Put an object on the nearest table within SEARCH_RADIUS (2-D) of the base.
 
-        With no argument the held object is put down; `object_index` instead teleports that
-        object onto the table, as the MRGNC server does after a scored grasp.
+        With no `object_index` the held object is put down; with one, that object is teleported
+        onto the table instead, as the MRGNC server does after a scored grasp. `room` limits the
+        tables to that room's.
         """
         if object_index is None:
             if self.held is None:
@@ -315,7 +324,7 @@ class World:
             if not 0 <= object_index < len(self.house.objects):
                 raise PlacementError(f"object index {object_index} out of range 0..{len(self.house.objects) - 1}")
             index = int(object_index)
-        surface, spot = self._free_table_spot(index)
+        surface, spot = self._free_table_spot(index, room)
         scene = self.scene
         model = scene.object_models[index]
         position = np.array([spot[0], spot[1], surface.height - model.bottom_z + 0.002])
@@ -334,12 +343,23 @@ class World:
         self.clock.advance(self.config.times.place, "place")
         return Placement(index, surface.furniture_index, tuple(float(v) for v in position), self.config.times.place)
 
-    def _free_table_spot(self, index: int):
+    def table_distances(self, room: str | None = None) -> list[tuple[float, int]]:
+        """(2-D distance from the base to the table's rectangle, furniture index) for each table."""
+        base_xy = self._base[:2]
+        result = []
+        for index, piece in enumerate(self.house.furniture):
+            if piece.category == "table" and (room is None or piece.room == room):
+                x0, y0, x1, y1 = piece.footprint
+                result.append((float(np.linalg.norm(np.clip(base_xy, [x0, y0], [x1, y1]) - base_xy)), index))
+        return result
+
+    def _free_table_spot(self, index: int, room: str | None):
         """The nearest table surface in reach and the free spot on it closest to the base."""
         base_xy = self._base[:2]
         tables = []
         for surface in self.house.support_surfaces():
-            if self.house.furniture[surface.furniture_index].category != "table":
+            piece = self.house.furniture[surface.furniture_index]
+            if piece.category != "table" or (room is not None and piece.room != room):
                 continue
             x0, y0, x1, y1 = surface.rect
             nearest = np.clip(base_xy, [x0, y0], [x1, y1])

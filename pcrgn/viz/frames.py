@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pcrgn.sim.sensors import Frame  # noqa: E402
+from pcrgn.geometry.frame import Frame  # noqa: E402
 
 
 def depth_colours(depth: np.ndarray, max_depth: float | None = None) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""The benchmark: MRGNC tasks, the episode state machine and its scores, the evaluator, reports."""

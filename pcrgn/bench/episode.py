@@ -1,0 +1,279 @@
+"""The server side of one MRGNC episode: the state machine, the clocks and the scores.
+
+States: START_NAV -> (declare_arrival) -> START_GSP -> (submit_grasps) -> START_NAV_GOAL ->
+(request_place) -> FINISHED. A request out of order, or a failed check (arrival too far, a
+grasp scoring 0, placement too far from a goal-room table), ends the episode in FAILED and
+keeps the score earned so far. Sensing and motion requests are allowed in any running state;
+a refused motion raises to the agent and changes nothing. Any request after the kill time
+fails the episode.
+
+Clocks: `sim` counts simulated robot time only (exactly reproducible); `realtime` adds the
+agent's measured compute time between requests, as the challenge's wall clock did.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pcrgn.bench.rules import CLOCKS, Rules, check_choice
+from pcrgn.bench.tasks import Task
+from pcrgn.geometry.grasp_quality import GraspScores, ObjectModelPoints, mean_grasp_score
+from pcrgn.geometry.grasps import GraspSet
+from pcrgn.geometry.transforms import make_pose
+from pcrgn.sim.costmap import CostMap
+from pcrgn.sim.planner import UnreachableGoal, path_distances, path_length, plan_path
+from pcrgn.sim.robot import ReachError
+from pcrgn.geometry.frame import Frame
+from pcrgn.sim.world import Move, PlacementError, World
+
+START_NAV, START_GSP, START_NAV_GOAL, FINISHED, FAILED = "START_NAV", "START_GSP", "START_NAV_GOAL", "FINISHED", "FAILED"
+GRASP_FRAMES = ("world", "head", "hand")
+
+
+class EpisodeOver(RuntimeError):
+    """A request arrived after the episode ended (finished, failed or killed)."""
+
+
+@dataclass
+class EpisodeLog:
+    """Everything measured during one episode, for the result record."""
+
+    state: str = START_NAV
+    stage: str = START_NAV
+    """The furthest state reached."""
+    failure: str | None = None
+    t_search: float | None = None
+    arrival_distance: float | None = None
+    t_grasp: float | None = None
+    grasp: float = 0.0
+    grasp_terms: list[dict] = field(default_factory=list)
+    lift: bool | None = None
+    lift_reason: str | None = None
+    t_place: float | None = None
+    place_distance: float | None = None
+    compute_seconds: float = 0.0
+    path_length: float = 0.0
+    path_at_arrival: float = 0.0
+    """Path driven until arrival was declared: SPL compares it with the shortest path."""
+    trajectory: list[tuple[float, float]] = field(default_factory=list)
+    requests: int = 0
+
+
+class Episode:
+    """One episode on a world: the protocol the agent talks to, and the referee."""
+
+    def __init__(self, world: World, task: Task, target_index: int, rules: Rules, clock: str, segmentation: bool):
+        self.world, self.task, self.rules = world, task, rules
+        self.clock = check_choice(clock, CLOCKS, "clock")
+        self.target_index = target_index
+        world.reset(task.scene_seed, task.episode_seed, allow_segmentation=segmentation)
+        self.segmentation = segmentation
+        self.log = EpisodeLog()
+        x, y, _ = world.base
+        self.log.trajectory.append((x, y))
+        self.start = (x, y)
+        self.shortest_path = self._shortest_search_path()
+        position, rotation = world.scene.object_pose(target_index)
+        points, normals = world.scene.object_models[target_index].surface_points()
+        self._target_model = (points, normals)
+        self._last_return = time.perf_counter()
+
+    # ----- clocks ----------------------------------------------------------------------------
+    def now(self) -> float:
+        """Elapsed episode time on this episode's clock (s)."""
+        return self.world.clock.now + (self.log.compute_seconds if self.clock == "realtime" else 0.0)
+
+    def _begin(self, request: str) -> None:
+        """Account the agent's compute time, then refuse requests on a finished or overdue episode."""
+        self.log.compute_seconds += time.perf_counter() - self._last_return
+        self.log.requests += 1
+        if self.log.state in (FINISHED, FAILED):
+            raise EpisodeOver(f"{request}: the episode is over ({self.log.state}: {self.log.failure or 'finished'})")
+        if self.now() > self.rules.kill_time:
+            self._fail(f"killed at {self.rules.kill_time:.0f} s (elapsed {self.now():.1f} s)")
+            raise EpisodeOver(self.log.failure)
+
+    def _end(self) -> None:
+        self._last_return = time.perf_counter()
+
+    def _fail(self, reason: str) -> None:
+        self.log.state, self.log.failure = FAILED, reason
+
+    def _advance(self, state: str) -> None:
+        self.log.state = self.log.stage = state
+
+    def _expect(self, request: str, state: str) -> bool:
+        if self.log.state != state:
+            self._fail(f"{request} out of order: the episode is in {self.log.state}, it needs {state}")
+            return False
+        return True
+
+    # ----- sensing and motion (any running state) --------------------------------------------
+    def sensors(self, camera: str, segmentation: bool = False) -> Frame:
+        self._begin("sensors")
+        try:
+            return self.world.sensors(camera, segmentation)
+        finally:
+            self._end()
+
+    def cost_map(self) -> CostMap:
+        self._begin("cost_map")
+        try:
+            return self.world.cost_map()
+        finally:
+            self._end()
+
+    def base_pose(self) -> tuple[float, float, float]:
+        self._begin("base_pose")
+        self._end()
+        return self.world.base
+
+    def move_to(self, x: float, y: float, yaw: float) -> Move:
+        self._begin("move_to")
+        try:
+            move = self.world.move_to(x, y, yaw)
+            self.log.path_length += move.length
+            self.log.trajectory.extend((float(px), float(py)) for px, py in move.path[1:])
+            return move
+        finally:
+            self._end()
+
+    def look(self, pan: float, tilt: float) -> float:
+        self._begin("look")
+        try:
+            return self.world.look(pan, tilt)
+        finally:
+            self._end()
+
+    def move_hand(self, pose: np.ndarray) -> float:
+        self._begin("move_hand")
+        try:
+            return self.world.move_hand(pose)
+        finally:
+            self._end()
+
+    def stow_hand(self) -> float:
+        self._begin("stow_hand")
+        try:
+            return self.world.stow_hand()
+        finally:
+            self._end()
+
+    # ----- the scored requests ----------------------------------------------------------------
+    def declare_arrival(self) -> bool:
+        """The agent says it is at the target: scored when within the search radius."""
+        self._begin("declare_arrival")
+        try:
+            if not self._expect("declare_arrival", START_NAV):
+                return False
+            x, y, _ = self.world.base
+            target = self.world.object_position(self.target_index)
+            distance = float(np.linalg.norm(np.array([x, y, 0.0]) - target))
+            self.log.arrival_distance = distance
+            if distance >= self.rules.search_radius:
+                self._fail(f"arrival declared {distance:.2f} m from the target (needs < {self.rules.search_radius} m)")
+                return False
+            self.log.t_search = self.now()
+            self.log.path_at_arrival = self.log.path_length
+            self._advance(START_GSP)
+            return True
+        finally:
+            self._end()
+
+    def submit_grasps(self, grasps: GraspSet | np.ndarray, frame: str = "world") -> float:
+        """Score the grasps (first `max_grasps`) on the target's model; returns the grasp score."""
+        self._begin("submit_grasps")
+        try:
+            if not self._expect("submit_grasps", START_GSP):
+                return 0.0
+            grasps = self._to_world(grasps, frame)[: self.rules.max_grasps]
+            position, rotation = self.world.scene.object_pose(self.target_index)
+            points, normals = self._target_model
+            model = ObjectModelPoints(points @ rotation.T + position, normals @ rotation.T)
+            score, terms = mean_grasp_score(grasps, model, self.rules.max_grasps)
+            self.log.grasp_terms = _records(terms)
+            if self.rules.physical and score > 0:
+                score = self._lift(grasps, score)
+            self.log.grasp = score
+            if score <= 0:
+                self._fail(self.log.lift_reason if self.log.lift is False else "the grasps scored 0")
+                return score
+            self.log.t_grasp = self.now()
+            self._advance(START_NAV_GOAL)
+            return score
+        finally:
+            self._end()
+
+    def _to_world(self, grasps: GraspSet | np.ndarray, frame: str) -> GraspSet:
+        check_choice(frame, GRASP_FRAMES, "grasp frame")
+        grasps = grasps if isinstance(grasps, GraspSet) else GraspSet(grasps)
+        if frame == "world":
+            return grasps
+        return grasps.transformed(self.world.camera_pose(frame))
+
+    def _lift(self, grasps: GraspSet, score: float) -> float:
+        """Physical rules: the first grasp must also lift the target for real."""
+        try:
+            outcome = self.world.execute_grasp(grasps[0])
+        except (ReachError, ValueError) as error:
+            self.log.lift, self.log.lift_reason = False, f"physical grasp refused: {error}"
+            return 0.0
+        held = outcome.lifted and outcome.object_index == self.target_index
+        self.log.lift = held
+        self.log.lift_reason = outcome.reason if held or not outcome.lifted else "lifted another object"
+        if not held:
+            self.log.lift_reason = f"physical grasp failed: {self.log.lift_reason}"
+        return score if held else 0.0
+
+    def request_place(self) -> bool:
+        """The agent asks to place: scored within the place radius of a goal-room table."""
+        self._begin("request_place")
+        try:
+            if not self._expect("request_place", START_NAV_GOAL):
+                return False
+            distances = self.world.table_distances(self.task.goal_room)
+            distance = min(d for d, _ in distances)
+            self.log.place_distance = distance
+            if distance >= self.rules.place_radius:
+                self._fail(f"placement requested {distance:.2f} m from the nearest {self.task.goal_room} table (needs < {self.rules.place_radius} m)")
+                return False
+            try:
+                self.world.place(None if self.rules.physical else self.target_index, room=self.task.goal_room)
+            except PlacementError as error:
+                self._fail(f"placement failed: {error}")
+                return False
+            self.log.t_place = self.now() - self.log.t_grasp
+            self._advance(FINISHED)
+            return True
+        finally:
+            self._end()
+
+    # ----- reference quantities ---------------------------------------------------------------
+    def _shortest_search_path(self) -> float:
+        """Length of the shortest path from the start to any pose that counts as arrived."""
+        world, costmap = self.world, self.world.cost_map()
+        target = world.object_position(self.target_index)
+        distances = path_distances(costmap, self.start)
+        rows, cols = np.nonzero(np.isfinite(distances))
+        xs, ys = costmap.cell_to_world(rows, cols)
+        arrived = np.hypot(np.hypot(xs - target[0], ys - target[1]), target[2]) < self.rules.search_radius
+        if not arrived.any():
+            raise UnreachableGoal(f"episode {self.task}: no reachable pose within {self.rules.search_radius} m of the target")
+        best = int(np.argmin(np.where(arrived, distances[rows, cols], np.inf)))
+        return path_length(plan_path(costmap, self.start, (xs[best], ys[best])))
+
+    def target_pose(self) -> np.ndarray:
+        """The target's current 4x4 pose (privileged: the rules and the oracle only)."""
+        position, rotation = self.world.scene.object_pose(self.target_index)
+        return make_pose(rotation, position)
+
+
+def _records(terms: GraspScores) -> list[dict]:
+    """Per-grasp metric terms as plain JSON-able dicts."""
+    return [
+        {"collision_free": bool(c), "s_fc": float(f), "s_n": int(n), "score": float(v)}
+        for c, f, n, v in zip(terms.collision_free, terms.s_fc, terms.s_n, terms.score)
+    ]

@@ -1,0 +1,92 @@
+"""Running one episode end to end: task, episode, agent, and the result record."""
+
+from __future__ import annotations
+
+import time
+import traceback
+from dataclasses import dataclass
+
+from pcrgn.agents import make_agent
+from pcrgn.bench.episode import FAILED, FINISHED, Episode, EpisodeOver
+from pcrgn.bench.protocol import Client
+from pcrgn.bench.rules import (
+    CLOCKS, RULES, SEGMENTATION_BY_TRACK, TRACKS, Rules, check_choice, place_score, search_score, track_scores,
+)
+from pcrgn.bench.tasks import make_task
+from pcrgn.sim.house.generate import validate_seed
+from pcrgn.sim.world import World
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """What an evaluation run measures; recorded at the top of every results file."""
+
+    agent: str
+    """Registered agent name."""
+    track: str = "easy"
+    """easy | normal | grasp | search: which total is reported."""
+    rules: str = "mrgnc"
+    """mrgnc (the challenge's) | physical (grasp and placement executed for real)."""
+    clock: str = "realtime"
+    """realtime (simulated + agent compute time) | sim (simulated only, reproducible)."""
+    segmentation: bool | None = None
+    """Ground-truth segmentation allowed; None takes the track's MRGNC channel default."""
+
+    def __post_init__(self) -> None:
+        check_choice(self.track, TRACKS, "track")
+        check_choice(self.rules, RULES, "rules")
+        check_choice(self.clock, CLOCKS, "clock")
+
+    @property
+    def segmentation_allowed(self) -> bool:
+        return SEGMENTATION_BY_TRACK[self.track] if self.segmentation is None else self.segmentation
+
+    def header(self) -> dict:
+        return {"agent": self.agent, "track": self.track, "rules": self.rules, "clock": self.clock,
+                "segmentation": self.segmentation_allowed}
+
+
+def run_episode(config: EvalConfig, scene_seed: int, episode_seed: int, world: World | None = None) -> dict:
+    """Run one episode and return its result record (JSON-able)."""
+    scene_seed, episode_seed = validate_seed(scene_seed, "scene_seed"), validate_seed(episode_seed, "episode_seed")
+    world = world or World()
+    agent = make_agent(config.agent)
+    if world._scene is None or world.house.seed != scene_seed:
+        world.reset(scene_seed, episode_seed)
+    task, target = make_task(world.house, episode_seed)
+    rules = Rules(config.rules)
+    episode = Episode(world, task, target, rules, config.clock, config.segmentation_allowed)
+    error = None
+    started = time.perf_counter()
+    try:
+        agent.reset(task)
+        episode._last_return = time.perf_counter()
+        agent.run(Client(episode, privileged=agent.privileged))
+    except EpisodeOver:
+        pass
+    except Exception as exc:  # an agent's bug must not stop the evaluation
+        error = f"{type(exc).__name__}: {exc}"
+        if episode.log.state not in (FINISHED, FAILED):
+            episode._fail(f"agent raised {error}")
+        error = error + "\n" + traceback.format_exc(limit=4)
+    log = episode.log
+    if log.state not in (FINISHED, FAILED):
+        log.failure = f"the agent stopped in {log.state}"
+    scores = track_scores(log.t_search, log.grasp, log.t_place, rules)
+    found = log.t_search is not None
+    spl = episode.shortest_path / max(log.path_at_arrival, episode.shortest_path, 1e-9) if found else 0.0
+    return {
+        "scene_seed": scene_seed, "episode_seed": episode_seed, "instruction": task.instruction,
+        "target": {"category": task.target_category, "room": task.target_room, "index": target},
+        "goal_room": task.goal_room, "privileged": agent.privileged,
+        "total": scores[config.track], "tracks": scores,
+        "search": search_score(log.t_search, rules), "grasp": log.grasp, "place": place_score(log.t_place, rules),
+        "state": log.state, "stage": log.stage, "failure": log.failure, "error": error,
+        "t_search": log.t_search, "t_place": log.t_place, "t_end": episode.now(),
+        "arrival_distance": log.arrival_distance, "place_distance": log.place_distance,
+        "path_length": log.path_length, "shortest_path": episode.shortest_path, "spl": spl,
+        "lift": log.lift, "lift_reason": log.lift_reason, "grasp_terms": log.grasp_terms,
+        "compute_s": log.compute_seconds, "wall_s": time.perf_counter() - started, "requests": log.requests,
+        "trajectory": [[round(x, 3), round(y, 3)] for x, y in log.trajectory],
+    }
+

@@ -1,0 +1,1 @@
+"""Grasp detection: antipodal sampling on a cloud with normals (the learned detector comes later)."""
