@@ -43,5 +43,84 @@ def scene_bench(
     typer.echo(json.dumps(result, indent=2))
 
 
+def _pairs(split: str | None, seeds: str | None, episodes: int) -> list[tuple[int, int]]:
+    from pcrgn.sim.house.generate import validate_seed
+    from pcrgn.sim.splits import split_seeds
+
+    if (split is None) == (seeds is None):
+        raise typer.BadParameter("give exactly one of --split or --seeds")
+    try:
+        scenes = split_seeds(split) if split else [validate_seed(int(s)) for s in seeds.split(",") if s.strip()]
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    if episodes < 1:
+        raise typer.BadParameter("--episodes must be at least 1")
+    return [(scene, episode) for scene in scenes for episode in range(episodes)]
+
+
+@app.command("eval")
+def eval_command(
+    agent: str = typer.Option(..., help="Agent name: oracle, baseline, ..."),
+    track: str = typer.Option("easy", help="easy | normal | grasp | search."),
+    split: str = typer.Option(None, help="Scene split: train | val | test."),
+    seeds: str = typer.Option(None, help="Comma-separated scene seeds (instead of --split)."),
+    episodes: int = typer.Option(1, help="Episodes per scene (episode seeds 0..N-1)."),
+    clock: str = typer.Option("realtime", help="realtime (sim + agent compute) | sim (reproducible)."),
+    rules: str = typer.Option("mrgnc", help="mrgnc | physical."),
+    segmentation: bool = typer.Option(None, "--segmentation/--no-segmentation",
+                                      help="Allow ground-truth segmentation (default: the track's MRGNC channel)."),
+    workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
+    address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
+    out: Path = typer.Option(Path("out/results.json"), help="Results JSON (resumed when it exists)."),
+) -> None:
+    """Evaluate an agent on a track; results are saved after every episode."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from pcrgn.bench.evaluate import evaluate
+    from pcrgn.bench.report import COLUMNS, summary_rows
+    from pcrgn.bench.run import EvalConfig
+
+    try:
+        config = EvalConfig(agent, track, rules, clock, segmentation)
+        from pcrgn.agents import make_agent
+
+        make_agent(agent)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    result = evaluate(config, _pairs(split, seeds, episodes), out, workers, address)
+    table = Table(title=f"{agent} on {track} ({out})")
+    for name in ("scene", "episode", "total", "search", "grasp", "place", "state", "failure"):
+        table.add_column(name)
+    for e in sorted(result["episodes"], key=lambda e: (e["scene_seed"], e["episode_seed"])):
+        table.add_row(str(e["scene_seed"]), str(e["episode_seed"]), f"{e['total']:.1f}", f"{e['search']:.1f}",
+                      f"{e['grasp']:.1f}", f"{e['place']:.1f}", e["state"], (e["failure"] or "")[:60])
+    summary = Table()
+    for name in COLUMNS:
+        summary.add_column(name)
+    for row in summary_rows([result]):
+        summary.add_row(*row)
+    console = Console(width=max(Console().width, 140))
+    console.print(table)
+    console.print(summary)
+
+
+@app.command("report")
+def report_command(
+    results_files: list[Path] = typer.Argument(..., help="One or more results JSON files."),
+    out: Path = typer.Option(Path("out/report"), help="Folder for the report."),
+    trajectories: bool = typer.Option(True, help="Draw every episode's trajectory."),
+) -> None:
+    """Compare results files: a table, score distributions, time-to-find, trajectories."""
+    from pcrgn.bench.report import markdown_table, write_report
+
+    try:
+        path = write_report(results_files, out, trajectories)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    typer.echo(markdown_table([__import__("json").loads(p.read_text()) for p in results_files]))
+    typer.echo(f"wrote {path}")
+
+
 if __name__ == "__main__":
     app()

@@ -3,7 +3,8 @@
 It reads the target's true pose and model (declared privileged in every result), drives the
 shortest path to the nearest pose that counts as arrived, submits the single best grasp found
 by dense antipodal sampling on the true model (the mean over submitted grasps makes one best
-grasp optimal), then drives the shortest path to a goal-room table and places.
+grasp optimal; under physical rules, only grasps whose gripper clears the support surface),
+then drives the shortest path to a goal-room table and places.
 """
 
 from __future__ import annotations
@@ -14,12 +15,13 @@ from pcrgn.agents.base import Agent
 from pcrgn.agents.navigation import closest_pose, facing, near_point, near_rectangle
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
+from pcrgn.geometry.gripper import clear_of_plane
 from pcrgn.geometry.transforms import transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
 
 MARGIN = 0.1
 """Stay this far inside the scoring radii (m): the grid is 5 cm and the target may settle."""
-PHYSICAL_REACH = 0.75
+PHYSICAL_REACH = 0.8
 """Under physical rules, stand this close (2-D) so the arm can reach the grasp (m)."""
 
 
@@ -39,9 +41,9 @@ class OracleAgent(Agent):
         target = pose[:3, 3]
         x, y, _ = client.base_pose()
         accept = near_point(costmap, target, client.rules.search_radius - MARGIN)
-        if client.rules.physical:
-            accept &= near_point(costmap, np.array([*target[:2], 0.0]), PHYSICAL_REACH)
         goal = closest_pose(costmap, (x, y), accept)
+        if client.rules.physical:  # closer, for the arm, where the floor allows
+            goal = closest_pose(costmap, (x, y), accept & near_point(costmap, np.array([*target[:2], 0.0]), PHYSICAL_REACH)) or goal
         if goal is None:
             return
         client.move_to(goal[0], goal[1], facing(goal, target))
@@ -54,6 +56,9 @@ class OracleAgent(Agent):
         rng = np.random.default_rng([self.seed, self.task.scene_seed, self.task.episode_seed])
         candidates = antipodal_grasps(world_points, world_normals, self.seeds, rng)
         candidates = candidates[candidates.rotations[:, 2, 0] < 0.5]  # no bottom-up approaches
+        if client.rules.physical:  # the metric ignores the support surface; the real table does not
+            support = float(world_points[:, 2].min())
+            candidates = candidates[clear_of_plane(candidates, support)]
         scores = grasp_scores(candidates, ObjectModelPoints(world_points, world_normals)).score
         if len(candidates) == 0 or scores.max() <= 0:
             return

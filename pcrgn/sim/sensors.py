@@ -15,8 +15,9 @@ from pcrgn.geometry.camera import Intrinsics, cv_pose_from_mujoco
 from pcrgn.sim.render import OffscreenRenderer
 
 CAMERAS = ("head", "hand")
-MAX_DEPTH = 10.0
-"""Depth beyond this (metres) reads as inf, like a real sensor's range limit."""
+MAX_DEPTH = 4.0
+"""Depth beyond this (metres) reads as inf: the working range of Kinect-class RGB-D cameras,
+so far objects are seen in colour but cannot be located from depth."""
 
 
 class SegmentationRefused(PermissionError):

@@ -1,0 +1,72 @@
+"""`pcrgn eval`: many episodes, in parallel on Ray (local by default, a cluster by address).
+
+Each Ray worker keeps its World between tasks, so a house is built once per worker. Results
+are saved after each episode; a rerun with the same --out skips what is already done.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable, Iterable
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from pcrgn.bench import results
+from pcrgn.bench.run import EvalConfig, run_episode
+
+_WORLD = None
+
+
+def _episode_in_worker(config: EvalConfig, scene_seed: int, episode_seed: int) -> dict:
+    """Run an episode on this process's World (built lazily, reused across calls)."""
+    global _WORLD
+    from pcrgn.sim.world import World
+
+    if _WORLD is None:
+        _WORLD = World()
+    return run_episode(config, scene_seed, episode_seed, _WORLD)
+
+
+def _serial(config: EvalConfig, pending: list[tuple[int, int]]) -> Iterable[dict]:
+    for scene_seed, episode_seed in pending:
+        yield _episode_in_worker(config, scene_seed, episode_seed)
+
+
+def _on_ray(config: EvalConfig, pending: list[tuple[int, int]], workers: int, address: str | None) -> Iterable[dict]:
+    import ray
+
+    if address:
+        ray.init(address=address, log_to_driver=False)
+    else:
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(_episode_in_worker)
+        # Episodes of one scene go together so that a worker reuses its built house.
+        futures = [remote.remote(config, s, e) for s, e in sorted(pending)]
+        while futures:
+            done, futures = ray.wait(futures, num_returns=1)
+            yield ray.get(done[0])
+    finally:
+        ray.shutdown()
+
+
+def evaluate(config: EvalConfig, pairs: list[tuple[int, int]], out: Path, workers: int = 1,
+             address: str | None = None, on_episode: Callable[[dict], None] | None = None) -> dict:
+    """Run the (scene seed, episode seed) pairs not yet in `out`; returns the final results."""
+    header = config.header()
+    episodes = results.load(out, header)
+    done = {(e["scene_seed"], e["episode_seed"]) for e in episodes}
+    pending = [pair for pair in dict.fromkeys(pairs) if pair not in done]
+    stream = _serial(config, pending) if workers <= 1 and not address else _on_ray(config, pending, workers, address)
+    columns = (TextColumn(f"{config.agent} {config.track}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("mean {task.fields[mean]:.1f}"), TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns) as progress:
+        bar = progress.add_task("episodes", total=len(pending), mean=results.aggregate(episodes)["mean"])
+        for episode in stream:
+            episodes.append(episode)
+            results.save(out, header, episodes)
+            if on_episode:
+                on_episode(episode)
+            progress.update(bar, advance=1, mean=results.aggregate(episodes)["mean"])
+    results.save(out, header, episodes)
+    return {**header, "episodes": episodes, "aggregate": results.aggregate(episodes)}

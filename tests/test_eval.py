@@ -1,0 +1,117 @@
+"""The evaluator: determinism on the sim clock, failing agents, resuming, the CLI and report."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from pcrgn import agents
+from pcrgn.agents.base import Agent
+from pcrgn.bench.evaluate import evaluate
+from pcrgn.bench.results import aggregate
+from pcrgn.bench.run import EvalConfig, run_episode
+from pcrgn.cli import app
+from pcrgn.sim.world import World
+
+VOLATILE = ("compute_s", "wall_s")
+
+
+class CrashingAgent(Agent):
+    name = "crashing"
+
+    def run(self, client) -> None:
+        client.look(0.3, 0.3)
+        raise RuntimeError("perception exploded")
+
+
+@pytest.fixture()
+def crashing_agent(monkeypatch):
+    monkeypatch.setitem(agents.AGENTS, "crashing", CrashingAgent)
+
+
+def stable(result: dict) -> dict:
+    return {k: v for k, v in result.items() if k not in VOLATILE}
+
+
+@pytest.mark.parametrize("agent", ["oracle", "baseline"])
+def test_same_seeds_give_the_same_episode_and_score_on_the_sim_clock(world: World, agent: str) -> None:
+    config = EvalConfig(agent, "easy", clock="sim")
+    first = run_episode(config, 0, 1, world)
+    second = run_episode(config, 0, 1, World(world.config))
+    assert stable(first) == stable(second)
+    assert first["scene_seed"] == 0 and first["episode_seed"] == 1
+
+
+def test_oracle_beats_baseline_and_scores_near_the_ceiling(world: World) -> None:
+    oracle = run_episode(EvalConfig("oracle", "easy", clock="sim"), 0, 2, world)
+    baseline = run_episode(EvalConfig("baseline", "easy", clock="sim"), 0, 2, world)
+    assert oracle["privileged"] and not baseline["privileged"]
+    assert oracle["state"] == "FINISHED" and oracle["total"] > 85
+    assert oracle["total"] >= baseline["total"]
+    assert oracle["tracks"]["search"] == pytest.approx(100 * (1 - oracle["t_search"] / 600))
+
+
+def test_baseline_without_segmentation_cannot_recognise_the_target(world: World) -> None:
+    result = run_episode(EvalConfig("baseline", "normal", clock="sim"), 0, 2, world)
+    assert result["grasp"] == 0.0 and result["place"] == 0.0
+
+
+def test_an_agent_that_raises_is_recorded_as_failed(world: World, crashing_agent) -> None:
+    result = run_episode(EvalConfig("crashing", "easy", clock="sim"), 0, 0, world)
+    assert result["state"] == "FAILED" and "perception exploded" in result["failure"]
+    assert "RuntimeError" in result["error"] and result["total"] == 0.0
+
+
+def test_evaluation_resumes_without_redoing_finished_episodes(tmp_path, crashing_agent) -> None:
+    out = tmp_path / "results.json"
+    config = EvalConfig("crashing", "easy", clock="sim")
+    ran = []
+    evaluate(config, [(0, 0), (0, 1)], out, on_episode=ran.append)
+    assert len(ran) == 2
+    ran.clear()
+    result = evaluate(config, [(0, 0), (0, 1), (0, 2)], out, on_episode=ran.append)
+    assert [(e["scene_seed"], e["episode_seed"]) for e in ran] == [(0, 2)]
+    data = json.loads(out.read_text())
+    assert data["agent"] == "crashing" and data["clock"] == "sim" and data["rules"] == "mrgnc"
+    assert data["aggregate"]["n"] == 3 == len(result["episodes"])
+    with pytest.raises(ValueError, match="different run"):
+        evaluate(EvalConfig("crashing", "grasp", clock="sim"), [(0, 0)], out)
+
+
+def test_aggregate_by_hand() -> None:
+    episodes = [{"total": t, "state": "FINISHED", "search": 1.0, "grasp": 2.0, "place": 3.0} for t in (10.0, 20.0, 30.0)]
+    result = aggregate(episodes)
+    assert result["mean"] == 20.0 and result["std"] == pytest.approx(10.0) and result["n"] == 3
+    assert result["ci95"] == pytest.approx(1.96 * 10.0 / 3**0.5)
+    assert aggregate([])["n"] == 0
+
+
+def test_cli_eval_and_report_end_to_end(tmp_path) -> None:
+    runner = CliRunner()
+    out = tmp_path / "oracle.json"
+    result = runner.invoke(app, ["eval", "--agent", "oracle", "--seeds", "0", "--clock", "sim", "--track", "search", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    data = json.loads(out.read_text())
+    assert data["track"] == "search" and data["episodes"][0]["total"] > 80
+    report = runner.invoke(app, ["report", str(out), "--out", str(tmp_path / "report")])
+    assert report.exit_code == 0, report.output
+    assert (tmp_path / "report" / "scores.png").exists() and (tmp_path / "report" / "time_to_find.png").exists()
+    assert list((tmp_path / "report" / "trajectories").rglob("*.png"))
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--agent", "nobody", "--seeds", "0"], "unknown agent"),
+        (["--agent", "oracle", "--seeds", "0", "--track", "hard"], "unknown track"),
+        (["--agent", "oracle"], "exactly one of --split or --seeds"),
+        (["--agent", "oracle", "--split", "dev"], "unknown split"),
+        (["--agent", "oracle", "--seeds", "-3"], "non-negative"),
+    ],
+)
+def test_cli_refuses_bad_input(tmp_path, args, message) -> None:
+    result = CliRunner().invoke(app, ["eval", *args, "--out", str(tmp_path / "r.json")])
+    assert result.exit_code != 0
+    assert message in result.output or message in str(result.exception)
