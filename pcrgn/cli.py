@@ -11,6 +11,23 @@ scene_app = typer.Typer(help="Build and inspect houses.", no_args_is_help=True)
 app.add_typer(scene_app, name="scene")
 
 
+@app.command("demo")
+def demo(
+    seed: int = typer.Option(80, help="Scene seed (default: the first test scene)."),
+    episode_seed: int = typer.Option(0, help="Episode seed."),
+    out: Path = typer.Option(Path("out/demo"), help="Folder for the pictures and the animation."),
+    clock: str = typer.Option("sim", help="sim (reproducible) | realtime."),
+) -> None:
+    """Run one full PCRGN episode (easy track) and write what it saw and did."""
+    from pcrgn.demo import run_demo
+
+    result = run_demo(out, seed, episode_seed, clock=clock)
+    typer.echo(result["instruction"])
+    typer.echo(f"search {result['search']:.1f} + grasp {result['grasp']:.1f} + place {result['place']:.1f} "
+               f"= {result['total']:.1f} ({result['state']}{': ' + result['failure'] if result['failure'] else ''})")
+    typer.echo(f"wrote {out}/map.png, head_view.png, hand_view.png, grasps.png, episode.gif")
+
+
 @scene_app.command("show")
 def scene_show(
     seed: int = typer.Option(0, help="Scene seed (any non-negative integer)."),

@@ -19,7 +19,13 @@ def _baseline() -> Agent:
     return BaselineAgent()
 
 
-AGENTS: dict[str, Callable[[], Agent]] = {"oracle": _oracle, "baseline": _baseline}
+def _pcrgn() -> Agent:
+    from pcrgn.agents.pcrgn_agent import PcrgnAgent
+
+    return PcrgnAgent()
+
+
+AGENTS: dict[str, Callable[[], Agent]] = {"oracle": _oracle, "baseline": _baseline, "pcrgn": _pcrgn}
 
 
 def make_agent(name: str) -> Agent:

@@ -5,6 +5,8 @@ A privileged agent (the oracle) also gets `PrivilegedView`, and its results say 
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from pcrgn.bench.episode import Episode
@@ -40,9 +42,11 @@ class PrivilegedView:
 class Client:
     """The agent's side of the protocol, bound to one episode."""
 
-    def __init__(self, episode: Episode, privileged: bool = False):
+    def __init__(self, episode: Episode, privileged: bool = False, observer: Callable[[Frame], None] | None = None):
         self._episode = episode
         self._privileged = PrivilegedView(episode) if privileged else None
+        self._observer = observer
+        """Called with every frame the agent receives (the demo records them)."""
 
     @property
     def task(self) -> Task:
@@ -69,7 +73,10 @@ class Client:
         return self._episode.rules.time_budget - self._episode.now()
 
     def sensors(self, camera: str, segmentation: bool = False) -> Frame:
-        return self._episode.sensors(camera, segmentation)
+        frame = self._episode.sensors(camera, segmentation)
+        if self._observer is not None:
+            self._observer(frame)
+        return frame
 
     def cost_map(self) -> CostMap:
         return self._episode.cost_map()

@@ -5,14 +5,17 @@ from __future__ import annotations
 import time
 import traceback
 from dataclasses import dataclass
+from typing import Callable
 
 from pcrgn.agents import make_agent
+from pcrgn.agents.base import Agent
 from pcrgn.bench.episode import FAILED, FINISHED, Episode, EpisodeOver
 from pcrgn.bench.protocol import Client
 from pcrgn.bench.rules import (
     CLOCKS, RULES, SEGMENTATION_BY_TRACK, TRACKS, Rules, check_choice, place_score, search_score, track_scores,
 )
 from pcrgn.bench.tasks import make_task
+from pcrgn.geometry.frame import Frame
 from pcrgn.sim.house.generate import validate_seed
 from pcrgn.sim.world import World
 
@@ -46,11 +49,16 @@ class EvalConfig:
                 "segmentation": self.segmentation_allowed}
 
 
-def run_episode(config: EvalConfig, scene_seed: int, episode_seed: int, world: World | None = None) -> dict:
-    """Run one episode and return its result record (JSON-able)."""
+def run_episode(config: EvalConfig, scene_seed: int, episode_seed: int, world: World | None = None,
+                agent: Agent | None = None, observer: Callable[[Frame], None] | None = None) -> dict:
+    """Run one episode and return its result record (JSON-able).
+
+    `agent` overrides the registered one (the demo inspects it afterwards); `observer` sees
+    every frame the agent receives.
+    """
     scene_seed, episode_seed = validate_seed(scene_seed, "scene_seed"), validate_seed(episode_seed, "episode_seed")
     world = world or World()
-    agent = make_agent(config.agent)
+    agent = agent or make_agent(config.agent)
     if world._scene is None or world.house.seed != scene_seed:
         world.reset(scene_seed, episode_seed)
     task, target = make_task(world.house, episode_seed)
@@ -61,7 +69,7 @@ def run_episode(config: EvalConfig, scene_seed: int, episode_seed: int, world: W
     try:
         agent.reset(task)
         episode._last_return = time.perf_counter()
-        agent.run(Client(episode, privileged=agent.privileged))
+        agent.run(Client(episode, privileged=agent.privileged, observer=observer))
     except EpisodeOver:
         pass
     except Exception as exc:  # an agent's bug must not stop the evaluation

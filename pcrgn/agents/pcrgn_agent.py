@@ -1,0 +1,208 @@
+"""PCRGN, the paper's agent: a state machine (navigation, grasping, placement) over the
+perception, search and grasp modules.
+
+Navigation: look around in the target room; while the target is unseen, RSPC sends the
+robot to the related furniture (tables, counters, ...) by priority, then explores the room;
+once seen, a reachable pose within the search radius, and arrival. Grasping: close hand-camera
+views of the target, fused with the head views; the grasp detector on that cloud; the best
+few grasps submitted. Placement: a table of the goal room from the object map (or found by
+looking around there), a pose within reach of it, and the request. A failed step is retried
+another way (another view, another goal) while time remains.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from pcrgn.agents.base import Agent
+from pcrgn.agents.navigation import cell_centres, closest_pose, facing
+from pcrgn.bench.protocol import Client
+from pcrgn.geometry.transforms import make_pose
+from pcrgn.grasp.detector import AntipodalDetector, GraspDetector, GraspRequest, choose_submission
+from pcrgn.perception.clouds import masked_cloud
+from pcrgn.perception.object_map import ObservedObject
+from pcrgn.perception.pipeline import Perception
+from pcrgn.perception.segmenter import GroundTruthSegmenter, Segmenter
+from pcrgn.search.priors import load_priors
+from pcrgn.search.rspc import RSPC, approach_pose
+from pcrgn.sim.planner import UnreachableGoal
+from pcrgn.sim.robot import ReachError
+
+ROOM_PANS = (0.0, 0.8, 1.6, 2.4, -0.8, -1.6, -2.4)
+FURNITURE_PANS = (0.0, 0.7, -0.7)
+ROOM_TILT, FURNITURE_TILT = 0.45, 0.65
+ARRIVAL_MARGIN = 0.3
+"""Stay this far inside the search radius when approaching the target (m)."""
+PLACE_DISTANCE = 1.1
+"""How close (2-D) to the goal table the robot stops to place (m); the rule allows 1.5."""
+HAND_VIEWS = ((0.0, 0.30, 0.18), (0.6, 0.28, 0.16), (-0.6, 0.28, 0.16))
+"""Hand-camera viewpoints around the target: (turn about it from the robot's side, rad;
+height above it, m; distance back towards the robot, m)."""
+
+
+class PcrgnAgent(Agent):
+    """The paper's agent; its segmenter and grasp detector are pluggable."""
+
+    name = "pcrgn"
+
+    def __init__(self, segmenter: Segmenter | None = None, detector: GraspDetector | None = None,
+                 cluster: bool = True, seed: int = 0):
+        self.segmenter = segmenter or GroundTruthSegmenter()
+        self.detector = detector or AntipodalDetector()
+        self.cluster = cluster
+        self.seed = seed
+
+    def reset(self, task) -> None:
+        super().reset(task)
+        self.perception = Perception(self.segmenter, cluster=self.cluster)
+        self.rng = np.random.default_rng([self.seed, task.scene_seed, task.episode_seed])
+
+    # ----- the state machine ------------------------------------------------------------------
+    def run(self, client: Client) -> None:
+        self.client = client
+        self.costmap = client.cost_map()
+        self.rooms = client.rooms()
+        target = self.navigate()
+        if target is None or not client.declare_arrival():
+            return
+        if self.grasp(target) <= 0:
+            return
+        self.place()
+
+    def navigate(self) -> ObservedObject | None:
+        """Find the target in its room and stop within the search radius of it."""
+        room = self.rooms[self.task.target_room]
+        search = RSPC(self.task.target_category, room, load_priors(), self.costmap)
+        if self._inside(self._xy(), room):
+            self.look_around(ROOM_PANS, ROOM_TILT)
+        else:
+            self._enter(room)
+        while self.client.time_left() > 60:
+            target = self._target(room)
+            if target is not None and self._approach(target):
+                return target
+            search.update(self.perception.map)
+            goal = search.next_goal(self._xy())
+            if goal is None:
+                return target
+            try:
+                self.client.move_to(goal.x, goal.y, goal.yaw)
+            except UnreachableGoal:
+                continue
+            self.look_around(ROOM_PANS if goal.reason == "explore" else FURNITURE_PANS,
+                             ROOM_TILT if goal.reason == "explore" else FURNITURE_TILT)
+        return self._target(room)
+
+    def grasp(self, target: ObservedObject) -> float:
+        """Close views with the hand camera, then the detector on the fused cloud; submit."""
+        scene = self._hand_views(target)
+        target = self._target(self.rooms[self.task.target_room]) or target
+        support = float(np.percentile(target.points[:, 2], 1))
+        request = GraspRequest(target.points, scene, support_height=support)
+        grasps, scores = self.detector.detect(request, self.rng)
+        self.last_grasps = (request, grasps, scores)
+        if len(grasps) == 0:
+            return self.client.submit_grasps(np.zeros((0, 17)))
+        return self.client.submit_grasps(choose_submission(grasps, scores))
+
+    def place(self) -> bool:
+        """Drive to a goal-room table and request placement."""
+        self.client.stow_hand()
+        room = self.rooms[self.task.goal_room]
+        for attempt in range(3):
+            tables = [t for t in self.perception.map.objects("table") if self._inside(t.centroid, room)]
+            if tables:
+                table = min(tables, key=lambda t: np.linalg.norm(t.centroid[:2] - np.array(self._xy())))
+                if self._go_near_table(table):
+                    return self.client.request_place()
+            self._enter(room, explore=attempt)
+        return self.client.request_place()
+
+    # ----- perception -------------------------------------------------------------------------
+    def look_around(self, pans: tuple[float, ...], tilt: float) -> None:
+        for pan in pans:
+            self.client.look(pan, tilt)
+            self._observe("head")
+
+    def _observe(self, camera: str):
+        frame = self.client.sensors(camera, segmentation=self.segmenter.needs_ground_truth and self.client.segmentation_allowed)
+        if self.segmenter.needs_ground_truth and frame.segmentation is None:
+            return frame
+        self.perception.observe(frame, self.client.time())
+        return frame
+
+    def _target(self, room) -> ObservedObject | None:
+        """The largest target-category object seen inside the target room."""
+        candidates = [o for o in self.perception.map.objects(self.task.target_category) if self._inside(o.centroid, room)]
+        return max(candidates, key=lambda o: len(o.points)) if candidates else None
+
+    def _hand_views(self, target: ObservedObject) -> np.ndarray:
+        """Look at the target with the hand camera from a few sides; return the scene points
+        around it that are not the target (for the collision check)."""
+        centre = target.centroid
+        x, y, _ = self.client.base_pose()
+        back = np.array([x - centre[0], y - centre[1]])
+        back /= max(np.linalg.norm(back), 1e-9)
+        scene = []
+        for turn, height, distance in HAND_VIEWS:
+            c, s = np.cos(turn), np.sin(turn)
+            side = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1], 0.0])
+            eye = centre + np.array([0.0, 0.0, height]) + distance * side
+            approach = (centre - eye) / np.linalg.norm(centre - eye)
+            closing = np.cross(approach, [0.0, 0.0, 1.0])
+            closing /= np.linalg.norm(closing)
+            try:
+                self.client.move_hand(make_pose(np.stack([approach, closing, np.cross(approach, closing)], axis=1), eye))
+            except ReachError:
+                continue
+            frame = self._observe("hand")
+            if frame.segmentation is not None:
+                near = np.isfinite(frame.depth) & (frame.depth < 1.0)
+                detections = self.segmenter.detect(frame)
+                mask = near.copy()
+                for d in detections:
+                    if d.category == self.task.target_category:
+                        mask &= ~d.mask
+                cloud = masked_cloud(frame, mask)
+                scene.append(cloud[np.linalg.norm(cloud - centre, axis=1) < 0.25])
+        return np.concatenate(scene) if scene else np.zeros((0, 3))
+
+    # ----- motion -----------------------------------------------------------------------------
+    def _xy(self) -> tuple[float, float]:
+        x, y, _ = self.client.base_pose()
+        return (x, y)
+
+    @staticmethod
+    def _inside(point, room) -> bool:
+        return room[0] <= point[0] <= room[2] and room[1] <= point[1] <= room[3]
+
+    def _approach(self, target: ObservedObject) -> bool:
+        pose = approach_pose(self.costmap, target.centroid, self._xy(), self.client.rules.search_radius, ARRIVAL_MARGIN)
+        if pose is None:
+            return False
+        self.client.move_to(*pose)
+        self._observe("head")
+        return True
+
+    def _enter(self, room, explore: int = 0) -> None:
+        """Drive into a room (its most open reachable spot, or another on a retry) and look around."""
+        xs, ys = cell_centres(self.costmap)
+        inside = (xs > room[0]) & (xs < room[2]) & (ys > room[1]) & (ys < room[3])
+        clearance = self.costmap.distance_field
+        accept = inside & (clearance >= np.percentile(clearance[inside & ~self.costmap.inflated], 70 - 20 * explore))
+        goal = closest_pose(self.costmap, self._xy(), accept)
+        if goal is None:
+            return
+        centre = ((room[0] + room[2]) / 2, (room[1] + room[3]) / 2)
+        self.client.move_to(goal[0], goal[1], facing(goal, centre))
+        self.look_around(ROOM_PANS, ROOM_TILT)
+
+    def _go_near_table(self, table: ObservedObject) -> bool:
+        xs, ys = cell_centres(self.costmap)
+        gap, _ = cKDTree(table.points[::5, :2]).query(np.stack([xs.ravel(), ys.ravel()], axis=1))
+        goal = closest_pose(self.costmap, self._xy(), gap.reshape(xs.shape) < PLACE_DISTANCE)
+        if goal is None:
+            return False
+        self.client.move_to(goal[0], goal[1], facing(goal, table.centroid))
+        return True

@@ -1,0 +1,84 @@
+"""Grasp detectors behind one interface: an observed target cloud (and its surroundings) in,
+ranked 6-DoF grasps out.
+
+`AntipodalDetector` is the first version of the paper's grasp module: antipodal candidates
+over GSNet's grid on the target's fused multi-view cloud, scored with the benchmark's own
+quality function on that observed cloud, with the candidates that would collide with the
+observed scene (the support surface included) and the bottom-up ones dropped. The learned
+GSNet-style detector slots in behind the same interface.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from pcrgn.geometry.grasp_quality import ObjectModelPoints, collision_free, grasp_scores
+from pcrgn.geometry.grasps import GraspSet
+from pcrgn.geometry.gripper import clear_of_plane
+from pcrgn.geometry.pointcloud import voxel_downsample
+from pcrgn.grasp.antipodal import antipodal_grasps
+from pcrgn.grasp.normals import estimate_normals
+
+MODEL_SPACING = 0.001
+"""Observed clouds are resampled to the scoring models' density (~1 point per mm^2), so that
+S_n counted on them means what it means on the true model."""
+
+
+@dataclass(frozen=True)
+class GraspRequest:
+    """What a detector sees: the target's world cloud, the other points around it, the support."""
+
+    target: np.ndarray
+    """(N, 3) fused, denoised target cloud (world)."""
+    scene: np.ndarray
+    """(M, 3) observed points that are not the target (world), for collision checks."""
+    support_height: float | None = None
+    """Height of the surface the target stands on, if known."""
+
+
+class GraspDetector(ABC):
+    """Ranks grasps for one target."""
+
+    @abstractmethod
+    def detect(self, request: GraspRequest, rng: np.random.Generator) -> tuple[GraspSet, np.ndarray]:
+        """Candidate grasps, best first, and their predicted scores (0..50)."""
+
+
+class AntipodalDetector(GraspDetector):
+    """Antipodal sampling + the shared quality function on the observed cloud + collision filters."""
+
+    def __init__(self, seeds: int = 48, max_up: float = 0.2):
+        self.seeds = seeds
+        self.max_up = max_up
+        """Drop grasps whose approach points up more than this (z component): bottom-up ones."""
+
+    def detect(self, request: GraspRequest, rng: np.random.Generator) -> tuple[GraspSet, np.ndarray]:
+        if len(request.target) < 20:
+            return GraspSet(np.zeros((0, 17))), np.zeros(0)
+        points = voxel_downsample(request.target, MODEL_SPACING)
+        normals = estimate_normals(points)
+        candidates = antipodal_grasps(points, normals, self.seeds, rng)
+        keep = candidates.rotations[:, 2, 0] <= self.max_up
+        candidates = candidates[np.flatnonzero(keep)]
+        if request.support_height is not None and len(candidates):
+            candidates = candidates[np.flatnonzero(clear_of_plane(candidates, request.support_height))]
+        if len(request.scene) and len(candidates):
+            scene = ObjectModelPoints(request.scene, np.tile([0.0, 0.0, 1.0], (len(request.scene), 1)))
+            candidates = candidates[np.flatnonzero(collision_free(candidates, scene))]
+        if len(candidates) == 0:
+            return candidates, np.zeros(0)
+        scores = grasp_scores(candidates, ObjectModelPoints(points, normals)).score
+        order = np.argsort(-scores, kind="stable")
+        return candidates[order], scores[order]
+
+
+def choose_submission(grasps: GraspSet, scores: np.ndarray, most: int = 3, within: float = 2.0) -> GraspSet:
+    """The grasps to submit: the score is the mean over what is submitted, so only those whose
+    predicted score is within `within` of the best (at most `most`) go in."""
+    if len(grasps) == 0:
+        return grasps
+    count = int(min(most, np.sum(scores >= scores[0] - within)))
+    return grasps[: max(count, 1)]

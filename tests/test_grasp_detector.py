@@ -1,0 +1,77 @@
+"""The first grasp detector: normals, antipodal candidates, filters and what gets submitted."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pcrgn.geometry.grasp_quality import ObjectModelPoints, collision_free, grasp_scores
+from pcrgn.geometry.grasps import GraspSet
+from pcrgn.geometry.gripper import clear_of_plane, gripper_points
+from pcrgn.geometry.transforms import transform_points
+from pcrgn.grasp.detector import AntipodalDetector, GraspRequest, choose_submission
+from pcrgn.grasp.normals import estimate_normals
+from pcrgn.sim.assets.objects import make_object
+
+
+def test_normals_of_a_sphere_point_outwards() -> None:
+    rng = np.random.default_rng(0)
+    directions = rng.normal(size=(3000, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    points = 0.04 * directions + np.array([1.0, 2.0, 0.8])
+    normals = estimate_normals(points)
+    assert np.mean(np.einsum("ni,ni->n", normals, directions) > 0.95) > 0.98
+
+
+def test_normals_towards_a_viewpoint() -> None:
+    xs, ys = np.meshgrid(np.linspace(0, 0.1, 20), np.linspace(0, 0.1, 20))
+    plane = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
+    normals = estimate_normals(plane, viewpoint=np.array([0.05, 0.05, -1.0]))
+    assert np.allclose(normals, [0.0, 0.0, -1.0], atol=1e-6)
+
+
+def box_on_table() -> tuple[np.ndarray, np.ndarray, float]:
+    """A sugar box's true surface standing on a table at 0.75 m, and the table's top points."""
+    model = make_object("sugar_box", 3)
+    points, _ = model.surface_points()
+    pose = np.eye(4)
+    pose[:3, 3] = [2.0, 1.0, 0.75 - model.bottom_z]
+    world = transform_points(pose, points)
+    xs, ys = np.meshgrid(np.arange(1.7, 2.3, 0.005), np.arange(0.7, 1.3, 0.005))
+    table = np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.75)], axis=1)
+    return world, table, 0.75
+
+
+def test_detector_ranks_filters_and_scores_on_the_observed_cloud() -> None:
+    target, table, height = box_on_table()
+    request = GraspRequest(target, table, support_height=height)
+    grasps, scores = AntipodalDetector(seeds=24).detect(request, np.random.default_rng(1))
+    assert len(grasps) > 10
+    assert np.all(np.diff(scores) <= 1e-9)  # best first
+    assert np.all(grasps.rotations[:, 2, 0] <= 0.2)  # no bottom-up approaches
+    assert clear_of_plane(grasps, height).all()
+    scene = ObjectModelPoints(table, np.tile([0.0, 0.0, 1.0], (len(table), 1)))
+    assert collision_free(grasps, scene).all()
+    assert scores[0] > 40  # a box has near-perfect antipodal grasps
+    # The prediction on the observed cloud agrees with the score on the true model.
+    truth = grasp_scores(grasps[:5], ObjectModelPoints(target, estimate_normals(target))).score
+    assert np.abs(truth - scores[:5]).max() < 8.0
+
+
+def test_detector_without_a_cloud_returns_nothing() -> None:
+    grasps, scores = AntipodalDetector().detect(GraspRequest(np.zeros((5, 3)), np.zeros((0, 3))), np.random.default_rng(0))
+    assert len(grasps) == 0 and len(scores) == 0
+
+
+def test_gripper_points_of_an_identity_grasp() -> None:
+    grasp = GraspSet.from_poses(np.eye(3), [0.0, 0.0, 0.0], 0.08, 0.02)
+    points = gripper_points(grasp)[0]
+    assert points[:, 0].max() == np.float64(0.02)  # fingertips at the depth
+    assert np.isclose(points[:, 1].max(), 0.05)  # outer face of a finger: w/2 + 0.01
+    assert clear_of_plane(grasp, -0.05)[0] and not clear_of_plane(grasp, 0.0)[0]
+
+
+def test_choose_submission_keeps_only_near_best_grasps() -> None:
+    grasps = GraspSet.from_poses(np.tile(np.eye(3), (5, 1, 1)), np.zeros((5, 3)), 0.05, 0.02)
+    assert len(choose_submission(grasps, np.array([48.0, 47.5, 46.5, 46.0, 30.0]))) == 3
+    assert len(choose_submission(grasps, np.array([48.0, 40.0, 39.0, 30.0, 20.0]))) == 1
+    assert len(choose_submission(grasps[:0], np.zeros(0))) == 0

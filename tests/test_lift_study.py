@@ -1,0 +1,39 @@
+"""The lift study on a tiny run: keys, counts, rates, determinism."""
+
+from __future__ import annotations
+
+from pcrgn.bench.lift_study import BANDS, band_of, lift_study, markdown
+
+
+def _strip(records: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in records]
+
+
+def test_band_of_edges() -> None:
+    assert band_of(0.0) == "0-10" and band_of(10.0) == "10-20" and band_of(50.0) == "40-50"
+    assert len(BANDS) == 5
+
+
+def test_tiny_run_counts_rates_and_determinism(world) -> None:
+    first = lift_study([0], grasps_per_object=2, objects_per_scene=1, seed=3, n_seeds=8, filters=("none",), world=world)
+    records, a = first["records"], first["aggregate"]
+    assert set(first) == {"config", "records", "aggregate"}
+    assert {"overall", "by_band", "by_band_clear", "by_group", "by_depth", "best_per_filter",
+            "high_score_failures"} <= set(a)
+    assert 0 < len(records) <= 3
+    assert sum("band" in r["roles"] for r in records) <= 2
+    for r in records:
+        assert {"category", "score", "s_fc", "s_n", "depth", "width", "approach_from_vertical_deg",
+                "clear_of_plane", "reach_refused", "lifted", "right_object", "rise", "reason"} <= set(r)
+        assert 0.0 <= r["score"] <= 50.0 and 0.0 <= r["approach_from_vertical_deg"] <= 180.0
+    overall = a["overall"]
+    assert overall["n"] + overall["refused"] == len(records)
+    for table in ("by_band", "by_band_clear", "by_group", "by_depth"):
+        assert sum(v["n"] + v["refused"] for v in a[table].values()) == len(records)
+        for v in a[table].values():
+            assert v["rate"] is None or 0.0 <= v["rate"] <= 1.0
+            assert 0 <= v["lifted"] <= v["n"]
+    assert set(a["best_per_filter"]) == {"none"}
+    assert "### By score band" in markdown(first)
+    again = lift_study([0], grasps_per_object=2, objects_per_scene=1, seed=3, n_seeds=8, filters=("none",), world=world)
+    assert _strip(again["records"]) == _strip(records)
