@@ -17,7 +17,7 @@ def test_band_of_edges() -> None:
 def test_tiny_run_counts_rates_and_determinism(world) -> None:
     first = lift_study([0], grasps_per_object=2, objects_per_scene=1, seed=3, n_seeds=8, filters=("none",), world=world)
     records, a = first["records"], first["aggregate"]
-    assert set(first) == {"config", "records", "aggregate"}
+    assert set(first) == {"config", "skipped_objects", "records", "aggregate"}
     assert {"overall", "by_band", "by_band_clear", "by_group", "by_depth", "best_per_filter",
             "high_score_failures"} <= set(a)
     assert 0 < len(records) <= 3

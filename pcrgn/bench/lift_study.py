@@ -10,6 +10,7 @@ aware filters. `python -m pcrgn.bench.lift_study --scenes 0,1,2,3 --out out/lift
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -27,13 +28,13 @@ from pcrgn.geometry.grasp_quality import (
     grasp_scores,
 )
 from pcrgn.geometry.grasps import GraspSet
-from pcrgn.geometry.gripper import clear_of_plane
+from pcrgn.geometry.gripper import clear_of_plane, gripper_points
 from pcrgn.geometry.transforms import make_pose, transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
 from pcrgn.sim.robot import FINGER_LENGTH, ReachError, base_pose, check_reach
 from pcrgn.sim.world import World, WorldConfig
 
-BANDS = ((0, 10), (10, 20), (20, 30), (30, 40), (40, 50))
+BANDS = tuple((lo, lo + 10) for lo in range(0, 50, 10))
 HIGH_SCORE = 30.0
 """Failures at or above this score are broken down by cause."""
 HEAVY_KG = 0.3
@@ -47,16 +48,16 @@ GROUPS = {"box": ("crackers_box", "sugar_box", "spam_tin"), "bottle/can": ("can"
 INSIDE = 0.015
 """`fc_inside`: the contacts are re-tested this far (m) behind the fingertips, inside the fingers."""
 INSIDE_MU = 1.0
+HAND_CORNERS = 24
+"""gripper_points' fingers and base plate (the physical hand's colliding parts; the wrist is not)."""
 FILTERS = ("none", "clear", "depth>=0.03", "tip_widest", "fc_inside", "clear+depth>=0.03", "clear+tip_widest",
            "clear+fc_inside")
 
 
 def band_of(score: float) -> str:
     """The score band label, e.g. '30-40' ([30, 40); the last band includes 50)."""
-    for lo, hi in BANDS:
-        if score < hi or hi == BANDS[-1][1]:
-            return f"{lo}-{hi}"
-    raise AssertionError(score)
+    lo, hi = BANDS[min(max(int(score // 10), 0), len(BANDS) - 1)]
+    return f"{lo}-{hi}"
 
 
 def group_of(category: str) -> str:
@@ -113,7 +114,8 @@ def _stand(world: World, target: np.ndarray, scene_seed: int) -> tuple[float, fl
     world.scene.data.qacc_warmstart[:] = 0.0  # the solver's warm start would carry over between attempts
     costmap, ground = world.cost_map(), np.array([*target[:2], 0.0])
     ring = near_point(costmap, ground, STAND_OFF[1]) & ~near_point(costmap, ground, STAND_OFF[0])
-    goal = closest_pose(costmap, world.base[:2], ring) or closest_pose(costmap, world.base[:2], near_point(costmap, ground, STAND_OFF[1]))
+    goal = (closest_pose(costmap, world.base[:2], ring)
+            or closest_pose(costmap, world.base[:2], near_point(costmap, ground, STAND_OFF[1])))
     if goal is None:
         return None
     yaw = facing(goal, target)
@@ -139,25 +141,21 @@ def _study_object(world: World, scene_seed: int, index: int, grasps_per_object: 
         return []
     surface = ObjectModelPoints(points, normals)
     terms = grasp_scores(candidates, surface)
-    clear = clear_of_plane(candidates, float(points[:, 2].min()))
+    support = float(points[:, 2].min())
+    clear = clear_of_plane(candidates, support)
     back = GraspSet.from_poses(candidates.rotations, candidates.translations - INSIDE * candidates.rotations[:, :, 0],
                                candidates.widths, candidates.depths)
     s_fc_inside = force_closure_coefficient(back, surface)
     reach = reachable(candidates, base_pose(*stand), world)
     roles = {k: ["band"] for k in _picks(terms.score, clear, grasps_per_object, rng)}
     order = np.argsort(-terms.score, kind="stable")
-    tip_cache: dict[int, bool] = {}
-
-    def tip(k: int) -> bool:
-        if k not in tip_cache:
-            tip_cache[k] = tip_widest(candidates, k, points, tree)
-        return tip_cache[k]
-
+    tip = functools.cache(lambda k: tip_widest(candidates, k, points, tree))
     tests = {"clear": lambda k: clear[k], "depth>=0.03": lambda k: candidates.depths[k] >= 0.03 - 1e-9,
              "tip_widest": tip, "fc_inside": lambda k: s_fc_inside[k] <= INSIDE_MU}
     for name in filters:
         parts = [] if name == "none" else name.split("+")
-        best = next((int(k) for k in order if terms.score[k] > 0 and reach[k] and all(tests[p](k) for p in parts)), None)
+        passing = (int(k) for k in order if terms.score[k] > 0 and reach[k] and all(tests[p](k) for p in parts))
+        best = next(passing, None)
         if best is not None:
             roles.setdefault(best, []).append(f"best:{name}")
     records = []
@@ -169,13 +167,15 @@ def _study_object(world: World, scene_seed: int, index: int, grasps_per_object: 
                   "s_fc": float(terms.s_fc[k]), "s_n": float(terms.s_n[k]), "collision_free": bool(terms.collision_free[k]),
                   "depth": round(float(grasp.depths[0]), 4), "width": float(grasp.widths[0]),
                   "approach_from_vertical_deg": float(np.degrees(np.arccos(np.clip(-grasp.rotations[0, 2, 0], -1, 1)))),
-                  "clear_of_plane": bool(clear[k]), "tip_widest": tip(k), "s_fc_inside": float(s_fc_inside[k]),
+                  "clear_of_plane": bool(clear[k]),
+                  "hand_clear_of_plane": bool(gripper_points(grasp)[0, :HAND_CORNERS, 2].min() > support + 0.002),
+                  "tip_widest": tip(k), "s_fc_inside": float(s_fc_inside[k]),
                   "reachable": bool(reach[k])}
         start = time.perf_counter()
         try:
             outcome = world.execute_grasp(grasp)
-            record.update(reach_refused=False, lifted=outcome.lifted, right_object=outcome.lifted and outcome.object_index == index,
-                          rise=float(outcome.rise), reason=outcome.reason)
+            right = outcome.lifted and outcome.object_index == index
+            record.update(reach_refused=False, lifted=outcome.lifted, right_object=right, rise=float(outcome.rise), reason=outcome.reason)
         except ReachError as error:
             record.update(reach_refused=True, lifted=False, right_object=False, rise=0.0, reason=str(error))
         record["seconds"] = time.perf_counter() - start
@@ -184,18 +184,16 @@ def _study_object(world: World, scene_seed: int, index: int, grasps_per_object: 
 
 
 def failure_cause(r: dict) -> str:
-    """Why a non-lifting grasp failed, from its geometry and outcome, first matching cause."""
+    """Why a grasp did not lift its object: the first of these that holds (from its geometry)."""
     if r["lifted"]:
         return "wrong object"
-    if not r["clear_of_plane"]:
-        return "support plane"
+    if not r["hand_clear_of_plane"]:
+        return "support plane (fingers/palm)"
     if not r["tip_widest"]:
         return "wider behind tip line"
     if r["s_fc_inside"] > INSIDE_MU:
         return "fingertip-only contact"
-    if r["mass"] >= HEAVY_KG and "slipped" in r["reason"]:
-        return "slip (heavy)"
-    return "slip (light)" if "slipped" in r["reason"] else "closed on nothing"
+    return f"dropped, {'heavy' if r['mass'] >= HEAVY_KG else 'light'} object"
 
 
 def _rate(records: list[dict]) -> dict:
@@ -212,20 +210,24 @@ def _by(records: list[dict], key) -> dict:
     return {str(k): _rate(v) for k, v in sorted(groups.items())}
 
 
+def _split(r: dict, flag: bool, yes: str, no: str) -> str:
+    return f"{band_of(r['score'])} / {yes if flag else no}"
+
+
 def aggregate(records: list[dict], filters: tuple[str, ...] = FILTERS) -> dict:
     """Success rates (lifted the right object; reach-refused attempts counted apart)."""
     failed = [r for r in records if not r["reach_refused"] and not r["right_object"] and r["score"] >= HIGH_SCORE]
-    best = {name: _rate([r for r in records if f"best:{name}" in r["roles"]]) for name in filters}
-    for name in filters:
-        chosen = [r["score"] for r in records if f"best:{name}" in r["roles"]]
-        best[name]["mean_score"] = float(np.mean(chosen)) if chosen else None
+    best = {name: [r for r in records if f"best:{name}" in r["roles"]] for name in filters}
+    best = {name: {**_rate(rs), "mean_score": float(np.mean([r["score"] for r in rs])) if rs else None}
+            for name, rs in best.items()}
     return {"overall": _rate(records),
             "by_band": _by(records, lambda r: band_of(r["score"])),
-            "by_band_clear": _by(records, lambda r: f'{band_of(r["score"])} / {"clear" if r["clear_of_plane"] else "hits plane"}'),
+            "by_band_clear": _by(records, lambda r: _split(r, r["clear_of_plane"], "clear", "hits plane")),
+            "by_band_hand_clear": _by(records, lambda r: _split(r, r["hand_clear_of_plane"], "hand clear", "hand hits plane")),
             "by_group": _by(records, lambda r: r["group"]),
             "by_depth": _by(records, lambda r: r["depth"]),
-            "by_band_tip_widest": _by(records, lambda r: f'{band_of(r["score"])} / {"tip widest" if r["tip_widest"] else "wider behind"}'),
-            "by_band_fc_inside": _by(records, lambda r: f'{band_of(r["score"])} / {"fc inside" if r["s_fc_inside"] <= INSIDE_MU else "tip only"}'),
+            "by_band_tip_widest": _by(records, lambda r: _split(r, r["tip_widest"], "tip widest", "wider behind")),
+            "by_band_fc_inside": _by(records, lambda r: _split(r, r["s_fc_inside"] <= INSIDE_MU, "fc inside", "tip only")),
             "best_per_filter": best,
             "high_score_failures": {"n": len(failed), "causes": dict(sorted(Counter(map(failure_cause, failed)).items()))}}
 
@@ -237,19 +239,22 @@ def lift_study(scene_seeds: list[int], grasps_per_object: int = 10, objects_per_
     best-scoring reachable grasp per object under each of `filters`."""
     camera = Intrinsics.default(320, 240)
     world = world or World(WorldConfig(head_camera=camera, hand_camera=camera))
-    records = []
+    records, skipped = [], []
     for scene_seed in scene_seeds:
         world.reset(scene_seed, 0)
         rng = np.random.default_rng([seed, scene_seed])
         chosen = rng.permutation(len(world.house.objects))[:objects_per_scene]
         for index in sorted(int(i) for i in chosen):
-            records += _study_object(world, scene_seed, index, grasps_per_object, n_seeds, filters,
+            attempts = _study_object(world, scene_seed, index, grasps_per_object, n_seeds, filters,
                                      np.random.default_rng([seed, scene_seed, index]))
+            records += attempts
+            if not attempts:  # no stand-off pose on the floor, or no candidate grasp
+                skipped.append([scene_seed, index])
             if verbose:
                 print(f"scene {scene_seed} object {index}: {len(records)} attempts", file=sys.stderr, flush=True)
-    return {"config": {"scenes": list(scene_seeds), "grasps_per_object": grasps_per_object,
-                       "objects_per_scene": objects_per_scene, "seed": seed, "n_seeds": n_seeds, "filters": list(filters)},
-            "records": records, "aggregate": aggregate(records, filters)}
+    config = {"scenes": list(scene_seeds), "grasps_per_object": grasps_per_object, "objects_per_scene": objects_per_scene,
+              "seed": seed, "n_seeds": n_seeds, "filters": list(filters)}
+    return {"config": config, "skipped_objects": skipped, "records": records, "aggregate": aggregate(records, filters)}
 
 
 def _table(title: str, rows: dict) -> str:
@@ -265,9 +270,10 @@ def markdown(result: dict) -> str:
     a = result["aggregate"]
     parts = [_table("Overall", {"all": a["overall"]}), _table("By score band", a["by_band"]),
              _table("By band x clear of support plane", a["by_band_clear"]),
+             _table("By band x fingers/palm clear of support plane", a["by_band_hand_clear"]),
              _table("By band x tip_widest", a["by_band_tip_widest"]), _table("By band x fc_inside", a["by_band_fc_inside"]),
-             _table("By category group", a["by_group"]),
-             _table("By grasp depth (m)", a["by_depth"]), _table("Best-scoring reachable grasp per object, by filter", a["best_per_filter"])]
+             _table("By category group", a["by_group"]), _table("By grasp depth (m)", a["by_depth"]),
+             _table("Best-scoring reachable grasp per object, by filter", a["best_per_filter"])]
     causes = a["high_score_failures"]
     parts.append(f"### Failures with score >= {HIGH_SCORE:g} (n = {causes['n']})\n" +
                  "\n".join(f"- {c}: {k}" for c, k in causes["causes"].items()))

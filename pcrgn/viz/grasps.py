@@ -31,19 +31,21 @@ def save_grasp_view(path: Path, target: np.ndarray, grasps: GraspSet, scores: np
     """Two views (oblique and top) of the target cloud, its surroundings and the grasps."""
     fig = plt.figure(figsize=(11, 5), dpi=120)
     centre = target.mean(axis=0)
+    half = float(np.ptp(target, axis=0).max()) / 2 + 0.06
     colours = plt.get_cmap("coolwarm")(np.clip((scores if scores is not None else np.full(len(grasps), 50.0)) / 50, 0, 1))
     for k, (elev, azim) in enumerate(((25, -60), (89, -90))):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
         if scene is not None and len(scene):
-            near = scene[np.linalg.norm(scene - centre, axis=1) < 0.2][::3]
-            ax.scatter(*near.T, s=0.5, c="#aaaaaa")
+            near = scene[np.all(np.abs(scene - centre) < half, axis=1)]
+            near = near[:: max(1, len(near) // 3000)]
+            ax.scatter(*near.T, s=0.3, c="#bbbbbb", alpha=0.3)
         shown = target[:: max(1, len(target) // 4000)]
         ax.scatter(*shown.T, s=1, c=shown[:, 2], cmap="viridis")
         for index, line in enumerate(gripper_lines(grasps)):
             ax.plot(*line.T, color=colours[index // 2], lw=2)
         ax.set_box_aspect((1, 1, 1))
         for axis, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
-            axis(c - 0.15, c + 0.15)
+            axis(c - half, c + half)
         ax.view_init(elev=elev, azim=azim)
         ax.set_xlabel("x")
         ax.set_ylabel("y")

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# PCRGN (ground-truth masks for now) on the test split, sim clock; then all three agents under
+# the physical rules. Results land in benchmarks/results/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=benchmarks/results
+mkdir -p "$out"
+w="${WORKERS:-2}"
+pcrgn eval --agent pcrgn --track easy --split test --clock sim --workers "$w" --out "$out/pcrgn_easy.json"
+pcrgn eval --agent pcrgn --track grasp --split test --clock sim --workers "$w" --out "$out/pcrgn_grasp.json"
+pcrgn eval --agent pcrgn --track search --segmentation --split test --clock sim --workers "$w" --out "$out/pcrgn_search_gt_masks.json"
+pcrgn eval --agent oracle --track search --segmentation --split test --clock sim --workers "$w" --out "$out/oracle_search_gt_masks.json"
+pcrgn eval --agent baseline --track search --segmentation --split test --clock sim --workers "$w" --out "$out/baseline_search_gt_masks.json"
+for agent in oracle baseline pcrgn; do
+  pcrgn eval --agent "$agent" --track easy --rules physical --split test --clock sim --workers "$w" \
+    --out "$out/${agent}_easy_physical.json"
+done
+pcrgn report "$out"/*.json --out benchmarks/report
