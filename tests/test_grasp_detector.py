@@ -29,6 +29,17 @@ def test_normals_towards_a_viewpoint() -> None:
     assert np.allclose(normals, [0.0, 0.0, -1.0], atol=1e-6)
 
 
+def test_normals_inside_a_bowl_face_the_camera_above_it() -> None:
+    """A hemisphere's inside, seen from above: normals point inwards, towards the camera."""
+    rng = np.random.default_rng(1)
+    directions = rng.normal(size=(3000, 3))
+    directions[:, 2] = -np.abs(directions[:, 2])
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    inside = 0.06 * directions
+    normals = estimate_normals(inside, viewpoint=np.array([0.0, 0.0, 0.4]))
+    assert np.mean(np.einsum("ni,ni->n", normals, -directions) > 0.9) > 0.95
+
+
 def box_on_table() -> tuple[np.ndarray, np.ndarray, float]:
     """A sugar box's true surface standing on a table at 0.75 m, and the table's top points."""
     model = make_object("sugar_box", 3)

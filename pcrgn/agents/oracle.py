@@ -3,8 +3,8 @@
 It reads the target's true pose and model (declared privileged in every result), drives the
 shortest path to the nearest pose that counts as arrived, submits the single best grasp found
 by dense antipodal sampling on the true model (the mean over submitted grasps makes one best
-grasp optimal; under physical rules, only grasps whose gripper clears the support surface),
-then drives the shortest path to a goal-room table and places.
+grasp optimal; under physical rules, the best of the most reliable tier of
+`pcrgn.grasp.physical`), then drives the shortest path to a goal-room table and places.
 """
 
 from __future__ import annotations
@@ -15,9 +15,10 @@ from pcrgn.agents.base import Agent
 from pcrgn.agents.navigation import closest_pose, facing, near_point, near_rectangle
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
-from pcrgn.geometry.gripper import clear_of_plane
 from pcrgn.geometry.transforms import transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
+from pcrgn.grasp.physical import physical_tiers
+from pcrgn.sim.robot import base_pose, grasps_within_reach
 
 MARGIN = 0.1
 """Stay this far inside the scoring radii (m): the grid is 5 cm and the target may settle."""
@@ -56,13 +57,17 @@ class OracleAgent(Agent):
         rng = np.random.default_rng([self.seed, self.task.scene_seed, self.task.episode_seed])
         candidates = antipodal_grasps(world_points, world_normals, self.seeds, rng)
         candidates = candidates[candidates.rotations[:, 2, 0] < 0.5]  # no bottom-up approaches
-        if client.rules.physical:  # the metric ignores the support surface; the real table does not
-            support = float(world_points[:, 2].min())
-            candidates = candidates[clear_of_plane(candidates, support)]
-        scores = grasp_scores(candidates, ObjectModelPoints(world_points, world_normals)).score
+        model = ObjectModelPoints(world_points, world_normals)
+        scores = grasp_scores(candidates, model).score
         if len(candidates) == 0 or scores.max() <= 0:
             return
-        order = np.argsort(-scores, kind="stable")
+        if client.rules.physical:  # best score within reach and the most physically reliable tier
+            tiers = physical_tiers(candidates, model, float(world_points[:, 2].min()))
+            x, y, yaw = client.base_pose()
+            tiers[~grasps_within_reach(candidates.hand_poses(), base_pose(x, y, yaw), client.robot)] += 10
+            order = np.lexsort((-scores, tiers))
+        else:
+            order = np.argsort(-scores, kind="stable")
         if client.submit_grasps(candidates[order[:1]]) <= 0:
             return
 

@@ -12,6 +12,8 @@ another way (another view, another goal) while time remains.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -20,7 +22,9 @@ from pcrgn.agents.navigation import cell_centres, closest_pose, facing
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.transforms import make_pose
 from pcrgn.grasp.detector import AntipodalDetector, GraspDetector, GraspRequest, choose_submission
+from pcrgn.grasp.normals import estimate_normals
 from pcrgn.perception.clouds import masked_cloud
+from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.object_map import ObservedObject
 from pcrgn.perception.pipeline import Perception
 from pcrgn.perception.segmenter import GroundTruthSegmenter, Segmenter
@@ -36,9 +40,19 @@ ARRIVAL_MARGIN = 0.3
 """Stay this far inside the search radius when approaching the target (m)."""
 PLACE_DISTANCE = 1.1
 """How close (2-D) to the goal table the robot stops to place (m); the rule allows 1.5."""
-HAND_VIEWS = ((0.0, 0.30, 0.18), (0.6, 0.28, 0.16), (-0.6, 0.28, 0.16))
+HAND_VIEWS = ((0.0, 0.28, 0.16), (1.0, 0.25, 0.16), (-1.0, 0.25, 0.16), (np.pi, 0.25, 0.12))
 """Hand-camera viewpoints around the target: (turn about it from the robot's side, rad;
-height above it, m; distance back towards the robot, m)."""
+height above it, m; distance out from it, m). The last looks back from beyond the target,
+at faces the robot's side cannot see."""
+
+
+@dataclass
+class HandViews:
+    """What the close views gave: per view, target points, their normals, and other points."""
+
+    points: list[np.ndarray]
+    normals: list[np.ndarray]
+    scene: list[np.ndarray]
 
 
 class PcrgnAgent(Agent):
@@ -96,10 +110,14 @@ class PcrgnAgent(Agent):
 
     def grasp(self, target: ObservedObject) -> float:
         """Close views with the hand camera, then the detector on the fused cloud; submit."""
-        scene = self._hand_views(target)
+        views = self._hand_views(target)
         target = self._target(self.rooms[self.task.target_room]) or target
         support = float(np.percentile(target.points[:, 2], 1))
-        request = GraspRequest(target.points, scene, support_height=support)
+        if views.points:
+            request = GraspRequest(np.concatenate(views.points), np.concatenate(views.scene),
+                                   support_height=support, normals=np.concatenate(views.normals))
+        else:  # no close view was within reach: the head camera's fused cloud
+            request = GraspRequest(target.points, np.zeros((0, 3)), support_height=support)
         grasps, scores = self.detector.detect(request, self.rng)
         self.last_grasps = (request, grasps, scores)
         if len(grasps) == 0:
@@ -137,14 +155,15 @@ class PcrgnAgent(Agent):
         candidates = [o for o in self.perception.map.objects(self.task.target_category) if self._inside(o.centroid, room)]
         return max(candidates, key=lambda o: len(o.points)) if candidates else None
 
-    def _hand_views(self, target: ObservedObject) -> np.ndarray:
-        """Look at the target with the hand camera from a few sides; return the scene points
-        around it that are not the target (for the collision check)."""
+    def _hand_views(self, target: ObservedObject) -> "HandViews":
+        """Look at the target with the hand camera from several sides (the far one included,
+        reaching over it). Each view gives the target's cloud with normals oriented to that
+        camera, and the points around it that are not the target (for the collision check)."""
         centre = target.centroid
         x, y, _ = self.client.base_pose()
         back = np.array([x - centre[0], y - centre[1]])
         back /= max(np.linalg.norm(back), 1e-9)
-        scene = []
+        views = HandViews([], [], [])
         for turn, height, distance in HAND_VIEWS:
             c, s = np.cos(turn), np.sin(turn)
             side = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1], 0.0])
@@ -157,16 +176,20 @@ class PcrgnAgent(Agent):
             except ReachError:
                 continue
             frame = self._observe("hand")
-            if frame.segmentation is not None:
-                near = np.isfinite(frame.depth) & (frame.depth < 1.0)
-                detections = self.segmenter.detect(frame)
-                mask = near.copy()
-                for d in detections:
-                    if d.category == self.task.target_category:
-                        mask &= ~d.mask
-                cloud = masked_cloud(frame, mask)
-                scene.append(cloud[np.linalg.norm(cloud - centre, axis=1) < 0.25])
-        return np.concatenate(scene) if scene else np.zeros((0, 3))
+            if self.segmenter.needs_ground_truth and frame.segmentation is None:
+                continue
+            near = np.isfinite(frame.depth) & (frame.depth < 1.0)
+            wanted = [d.mask for d in self.segmenter.detect(frame) if d.category == self.task.target_category]
+            mask = np.logical_or.reduce(wanted) if wanted else np.zeros_like(near)
+            cloud = masked_cloud(frame, near & mask)
+            cloud = cloud[np.linalg.norm(cloud - centre, axis=1) < 0.2]
+            if len(cloud) >= 30:
+                cloud = cloud[dominant_cluster(cloud)]
+                views.points.append(cloud)
+                views.normals.append(estimate_normals(cloud, viewpoint=frame.pose[:3, 3]))
+            others = masked_cloud(frame, near & ~mask)
+            views.scene.append(others[np.linalg.norm(others - centre, axis=1) < 0.25])
+        return views
 
     # ----- motion -----------------------------------------------------------------------------
     def _xy(self) -> tuple[float, float]:

@@ -24,14 +24,14 @@ from pcrgn.agents.navigation import closest_pose, facing, near_point
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.geometry.grasp_quality import (
     ObjectModelPoints,
-    force_closure_coefficient,
     grasp_scores,
 )
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.gripper import clear_of_plane, gripper_points
 from pcrgn.geometry.transforms import make_pose, transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
-from pcrgn.sim.robot import FINGER_LENGTH, ReachError, base_pose, check_reach
+from pcrgn.grasp.physical import inset_force_closure
+from pcrgn.sim.robot import FINGER_LENGTH, ReachError, base_pose, grasps_within_reach
 from pcrgn.sim.world import World, WorldConfig
 
 BANDS = tuple((lo, lo + 10) for lo in range(0, 50, 10))
@@ -79,21 +79,6 @@ def tip_widest(grasps: GraspSet, k: int, points: np.ndarray, tree: cKDTree) -> b
     return bool(y.max() <= y_tip.max() + TIP_TOL and y.min() >= y_tip.min() - TIP_TOL)
 
 
-def reachable(grasps: GraspSet, base: np.ndarray, world: World) -> np.ndarray:
-    """(N,) bool: pre-grasp, grasp and lift poses within reach (World.execute_grasp's checks)."""
-    ok = np.ones(len(grasps), dtype=bool)
-    for k, pose in enumerate(grasps.hand_poses()):
-        for offset in (-0.10 * pose[:3, 0], np.zeros(3), np.array([0.0, 0.0, 0.15])):
-            moved = pose.copy()
-            moved[:3, 3] += offset
-            try:
-                check_reach(base, moved, world.config.robot)
-            except ReachError:
-                ok[k] = False
-                break
-    return ok
-
-
 def _picks(scores: np.ndarray, clear: np.ndarray, n: int, rng: np.random.Generator) -> list[int]:
     """Up to `n` candidates, round-robin over the (band, clear-of-plane) strata, random within each."""
     strata = {}
@@ -111,7 +96,6 @@ def _picks(scores: np.ndarray, clear: np.ndarray, n: int, rng: np.random.Generat
 def _stand(world: World, target: np.ndarray, scene_seed: int) -> tuple[float, float, float] | None:
     """Reset the scene and drive to a pose STAND_OFF from the target, facing it."""
     world.reset(scene_seed, 0)
-    world.scene.data.qacc_warmstart[:] = 0.0  # the solver's warm start would carry over between attempts
     costmap, ground = world.cost_map(), np.array([*target[:2], 0.0])
     ring = near_point(costmap, ground, STAND_OFF[1]) & ~near_point(costmap, ground, STAND_OFF[0])
     goal = (closest_pose(costmap, world.base[:2], ring)
@@ -143,10 +127,8 @@ def _study_object(world: World, scene_seed: int, index: int, grasps_per_object: 
     terms = grasp_scores(candidates, surface)
     support = float(points[:, 2].min())
     clear = clear_of_plane(candidates, support)
-    back = GraspSet.from_poses(candidates.rotations, candidates.translations - INSIDE * candidates.rotations[:, :, 0],
-                               candidates.widths, candidates.depths)
-    s_fc_inside = force_closure_coefficient(back, surface)
-    reach = reachable(candidates, base_pose(*stand), world)
+    s_fc_inside = inset_force_closure(candidates, surface, INSIDE)
+    reach = grasps_within_reach(candidates.hand_poses(), base_pose(*stand), world.config.robot)
     roles = {k: ["band"] for k in _picks(terms.score, clear, grasps_per_object, rng)}
     order = np.argsort(-terms.score, kind="stable")
     tip = functools.cache(lambda k: tip_widest(candidates, k, points, tree))

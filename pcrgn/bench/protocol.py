@@ -17,6 +17,7 @@ from pcrgn.sim.assets.objects import ObjectModel
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.house import HouseSpec
 from pcrgn.sim.planner import plan_path
+from pcrgn.sim.robot import RobotConfig
 from pcrgn.geometry.frame import Frame
 from pcrgn.sim.world import Move
 
@@ -51,6 +52,11 @@ class Client:
     @property
     def task(self) -> Task:
         return self._episode.task
+
+    @property
+    def robot(self) -> RobotConfig:
+        """The robot's geometry and arm limits (what an agent knows of its own body)."""
+        return self._episode.world.config.robot
 
     @property
     def rules(self) -> Rules:

@@ -37,6 +37,9 @@ class GraspRequest:
     """(M, 3) observed points that are not the target (world), for collision checks."""
     support_height: float | None = None
     """Height of the surface the target stands on, if known."""
+    normals: np.ndarray | None = None
+    """(N, 3) outward normals of `target`, when the caller could orient them per view;
+    otherwise they are estimated on the fused cloud."""
 
 
 class GraspDetector(ABC):
@@ -58,8 +61,13 @@ class AntipodalDetector(GraspDetector):
     def detect(self, request: GraspRequest, rng: np.random.Generator) -> tuple[GraspSet, np.ndarray]:
         if len(request.target) < 20:
             return GraspSet(np.zeros((0, 17))), np.zeros(0)
-        points = voxel_downsample(request.target, MODEL_SPACING)
-        normals = estimate_normals(points)
+        if request.normals is None:
+            points = voxel_downsample(request.target, MODEL_SPACING)
+            normals = estimate_normals(points)
+        else:
+            points, normals = voxel_downsample(request.target, MODEL_SPACING, request.normals)
+            oriented = np.linalg.norm(normals, axis=1) > 0.5
+            points, normals = points[oriented], normals[oriented]
         candidates = antipodal_grasps(points, normals, self.seeds, rng)
         keep = candidates.rotations[:, 2, 0] <= self.max_up
         candidates = candidates[np.flatnonzero(keep)]

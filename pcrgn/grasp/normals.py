@@ -9,8 +9,9 @@ from scipy.spatial import cKDTree
 def estimate_normals(points: np.ndarray, k: int = 16, viewpoint: np.ndarray | None = None) -> np.ndarray:
     """(N, 3) unit normals: the smallest principal axis of each point's k nearest neighbours.
 
-    Oriented away from the cloud's centroid (objects here are mostly convex), or towards
-    `viewpoint` when one is given (the camera that saw a single-view cloud).
+    Oriented towards `viewpoint`, the camera that saw a single-view cloud (a visible surface
+    faces its camera, concave insides such as a bowl's included); without one, away from the
+    cloud's centroid (right for convex objects only).
     """
     points = np.asarray(points, dtype=float)
     if len(points) < 3:

@@ -100,6 +100,33 @@ def check_reach(base: np.ndarray, hand: np.ndarray, config: RobotConfig) -> None
         raise ReachError(f"hand is {np.rad2deg(bearing):.0f} deg off the base's heading (max {np.rad2deg(config.max_bearing):.0f})")
 
 
+GRASP_MOTION = (("pre-grasp", (-0.10, 0.0)), ("grasp", (0.0, 0.0)), ("lift", (0.0, 0.15)))
+"""The hand poses a grasp goes through: (name, (offset along the approach, rise)) in metres."""
+
+
+def check_grasp_reach(base: np.ndarray, hand: np.ndarray, config: RobotConfig) -> None:
+    """Raise ReachError, naming the pose, unless the pre-grasp, grasp and lift poses of a
+    grasp whose hand pose is `hand` are all within the arm's reach from `base`."""
+    for name, (along, rise) in GRASP_MOTION:
+        pose = hand.copy()
+        pose[:3, 3] += along * hand[:3, 0] + np.array([0.0, 0.0, rise])
+        try:
+            check_reach(base, pose, config)
+        except ReachError as error:
+            raise ReachError(f"{name} pose: {error}") from None
+
+
+def grasps_within_reach(hand_poses: np.ndarray, base: np.ndarray, config: RobotConfig) -> np.ndarray:
+    """(N,) bool: which grasps (by their (N, 4, 4) hand poses) the arm can execute from `base`."""
+    ok = np.ones(len(hand_poses), dtype=bool)
+    for k, pose in enumerate(hand_poses):
+        try:
+            check_grasp_reach(base, pose, config)
+        except ReachError:
+            ok[k] = False
+    return ok
+
+
 def add_robot(spec: mujoco.MjSpec, config: RobotConfig, head_fovy: float, hand_fovy: float) -> None:
     """Add the base, head and hand (mocap bodies), fingers and both cameras to `spec`."""
     world = spec.worldbody

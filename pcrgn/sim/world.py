@@ -24,7 +24,9 @@ from pcrgn.sim.house.generate import validate_seed
 from pcrgn.sim.manipulation import GraspOutcome, Hand, execute_grasp, release
 from pcrgn.sim.maps import SEARCH_RADIUS, house_costmap
 from pcrgn.sim.planner import UnreachableGoal, path_length, plan_path, reachable_mask
-from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, RobotConfig, ReachError, base_pose, check_reach, head_pose, stowed_hand_pose
+from pcrgn.sim.robot import (
+    GRIPPER_MAX_WIDTH, RobotConfig, base_pose, check_grasp_reach, check_reach, head_pose, stowed_hand_pose,
+)
 from pcrgn.sim.scene import Scene, build_scene
 from pcrgn.geometry.frame import Frame
 from pcrgn.sim.sensors import CameraRig, SegmentationRefused, check_camera
@@ -91,9 +93,10 @@ class World:
         if self._scene is None or self._scene.house.seed != scene_seed:
             self._build(scene_seed)
         scene = self.scene
+        # A full reset (solver warm start, time, controls) so that an episode never depends on
+        # the episodes before it; then the settled object poses.
+        mujoco.mj_resetData(scene.model, scene.data)
         scene.data.qpos[:] = self._settled_qpos
-        scene.data.qvel[:] = 0.0
-        scene.data.ctrl[:] = 0.0
         self.allow_segmentation = bool(allow_segmentation)
         self.clock = SimClock()
         self.held: int | None = None
@@ -289,14 +292,7 @@ class World:
         grasp = grasps[0] if frame is None else grasps[0].transformed(_pose("grasp frame", frame))
         grasp.validate(GRIPPER_MAX_WIDTH)
         target = grasp.hand_poses()[0]
-        base = self._base_matrix()
-        for name, offset in (("pre-grasp", -0.10 * target[:3, 0]), ("grasp", np.zeros(3)), ("lift", np.array([0, 0, 0.15]))):
-            pose = target.copy()
-            pose[:3, 3] += offset
-            try:
-                check_reach(base, pose, self.config.robot)
-            except ReachError as error:
-                raise ReachError(f"{name} pose: {error}") from None
+        check_grasp_reach(self._base_matrix(), target, self.config.robot)
         reach_seconds = self._hand_time(target)
         outcome = execute_grasp(self._hand, target, float(grasp.widths[0]))
         self._hand_pose = self._hand.pose()

@@ -1,0 +1,37 @@
+"""Which analytically good grasps also hold in physics.
+
+The metric (graspnetAPI's convention) tests the jaw contacts on the fingertip line and ignores
+the support surface. The lift study (`pcrgn.bench.lift_study`) found the two causes of most
+physical failures among high-scoring grasps: fingers or palm meeting the table, and contacts
+only at the very fingertips that squeeze the object out. A grasp that stays force-closure a
+little inside the fingers, and clears the support, lifts far more often.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pcrgn.geometry.grasp_quality import ObjectModelPoints, force_closure_coefficient
+from pcrgn.geometry.grasps import GraspSet
+from pcrgn.geometry.gripper import clear_of_plane
+
+INSET = 0.015
+"""How far behind the fingertips (m) the contacts are tested again."""
+INSET_MU = 1.0
+"""The friction coefficient the inset contacts must hold at."""
+
+
+def inset_force_closure(grasps: GraspSet, model: ObjectModelPoints, inset: float = INSET) -> np.ndarray:
+    """(N,) S_fc of each grasp with its contact line moved `inset` back along the approach."""
+    shifted = GraspSet.from_poses(grasps.rotations, grasps.translations - inset * grasps.rotations[:, :, 0],
+                                  grasps.widths, grasps.depths, heights=grasps.heights)
+    return force_closure_coefficient(shifted, model)
+
+
+def physical_tiers(grasps: GraspSet, model: ObjectModelPoints, support_height: float) -> np.ndarray:
+    """(N,) preference tier, lower is better: 0 = clears the support and holds inside the
+    fingers; 1 = clears the support with depth >= 3 cm; 2 = clears the support; 3 = the rest."""
+    clear = clear_of_plane(grasps, support_height)
+    inside = inset_force_closure(grasps, model) <= INSET_MU
+    deep = grasps.depths >= 0.03 - 1e-9
+    return np.select([clear & inside, clear & deep, clear], [0, 1, 2], default=3)
