@@ -31,6 +31,14 @@ def go_near_target(episode: Episode, radius: float = 1.2) -> None:
     episode.move_to(goal[0], goal[1], float(np.arctan2(target[1] - goal[1], target[0] - goal[0])))
 
 
+def arrived(world: World) -> Episode:
+    """A fresh episode whose arrival has been declared and accepted."""
+    episode = start(world)
+    go_near_target(episode)
+    assert episode.declare_arrival()
+    return episode
+
+
 def true_model(episode: Episode) -> ObjectModelPoints:
     pose = episode.target_pose()
     points, normals = episode.world.scene.object_models[episode.target_index].surface_points()
@@ -109,9 +117,7 @@ def test_arrival_too_far_fails_and_keeps_nothing(world: World) -> None:
 
 
 def test_placement_too_far_fails_but_keeps_search_and_grasp(world: World) -> None:
-    episode = start(world)
-    go_near_target(episode)
-    episode.declare_arrival()
+    episode = arrived(world)
     grasp = episode.submit_grasps(good_grasps(episode))
     costmap = world.cost_map()
     accept = np.ones(costmap.shape, dtype=bool)
@@ -126,26 +132,20 @@ def test_placement_too_far_fails_but_keeps_search_and_grasp(world: World) -> Non
 
 
 def test_only_the_first_ten_grasps_count_and_a_weak_one_lowers_the_mean(world: World) -> None:
-    episode = start(world)
-    go_near_target(episode)
-    episode.declare_arrival()
+    episode = arrived(world)
     good = good_grasps(episode, 10)
     expected, _ = mean_grasp_score(good, true_model(episode))
     far = GraspSet.from_poses(np.eye(3), [100.0, 100.0, 100.0], 0.05, 0.02)
     assert episode.submit_grasps(GraspSet(np.vstack([good.array, far.array, far.array]))) == pytest.approx(expected)
 
-    episode = start(world)
-    go_near_target(episode)
-    episode.declare_arrival()
+    episode = arrived(world)
     best = good_grasps(episode, 1)
     single, _ = mean_grasp_score(best, true_model(episode))
     assert episode.submit_grasps(GraspSet(np.vstack([best.array, far.array]))) == pytest.approx(single / 2)
 
 
 def test_grasps_in_a_camera_frame_score_as_in_the_world(world: World) -> None:
-    episode = start(world)
-    go_near_target(episode)
-    episode.declare_arrival()
+    episode = arrived(world)
     grasps = good_grasps(episode, 2)
     expected, _ = mean_grasp_score(grasps, true_model(episode))
     in_head = grasps.transformed(invert_pose(world.camera_pose("head")))
@@ -153,9 +153,7 @@ def test_grasps_in_a_camera_frame_score_as_in_the_world(world: World) -> None:
 
 
 def test_a_zero_score_grasp_fails_the_episode(world: World) -> None:
-    episode = start(world)
-    go_near_target(episode)
-    episode.declare_arrival()
+    episode = arrived(world)
     assert episode.submit_grasps(GraspSet.from_poses(np.eye(3), [100.0, 0.0, 0.0], 0.05, 0.02)) == 0.0
     assert episode.log.state == FAILED and "scored 0" in episode.log.failure
     assert episode.log.stage == START_GSP
@@ -183,9 +181,7 @@ def test_the_realtime_clock_adds_compute_time_and_the_sim_clock_does_not(world: 
 
 
 def test_bad_grasp_frame_is_refused(world: World) -> None:
-    episode = start(world)
-    go_near_target(episode)
-    episode.declare_arrival()
+    episode = arrived(world)
     with pytest.raises(ValueError, match="known: world, head, hand"):
         episode.submit_grasps(good_grasps(episode), frame="elbow")
     assert episode.log.state == START_GSP  # a malformed request changes nothing

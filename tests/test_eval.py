@@ -115,3 +115,19 @@ def test_cli_refuses_bad_input(tmp_path, args, message) -> None:
     result = CliRunner().invoke(app, ["eval", *args, "--out", str(tmp_path / "r.json")])
     assert result.exit_code != 0
     assert message in result.output or message in str(result.exception)
+
+
+@pytest.mark.parametrize("name", sorted(agents.AGENTS))
+def test_every_registered_agent_runs_an_episode(world: World, name: str) -> None:
+    result = run_episode(EvalConfig(name, "easy", clock="sim"), 0, 3, world)
+    assert result["error"] is None, result["error"]
+    assert 0.0 <= result["total"] <= 100.0
+    assert result["state"] in ("FINISHED", "FAILED") or result["failure"].startswith("the agent stopped")
+    assert len(result["trajectory"]) >= 1
+
+
+def test_pcrgn_finds_grasps_and_places_with_ground_truth_masks(world: World) -> None:
+    result = run_episode(EvalConfig("pcrgn", "easy", clock="sim"), 0, 0, world)
+    assert result["state"] == "FINISHED", result["failure"]
+    assert result["grasp"] > 25 and result["t_search"] < 120
+    assert not result["privileged"]

@@ -59,14 +59,17 @@ def plot_scores(files: list[dict], path: Path) -> None:
 def plot_time_to_find(files: list[dict], path: Path, budget: float = 600.0) -> None:
     """Fraction of episodes whose target was found (arrival accepted) by each time."""
     fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
-    grid = np.linspace(0, budget, 601)
+    grid = np.linspace(0, budget, 1201)
+    latest = 0.0
     for data in files:
         times = np.array([e["t_search"] for e in data["episodes"] if e["t_search"] is not None])
         n = max(len(data["episodes"]), 1)
         ax.plot(grid, [(times <= t).sum() / n for t in grid], label=label(data))
+        latest = max([latest, *times.tolist()])
     ax.set_xlabel("time since the task start (s)")
     ax.set_ylabel("fraction of episodes found")
     ax.set_ylim(0, 1.02)
+    ax.set_xlim(0, min(budget, 1.2 * latest + 5.0))
     ax.legend(fontsize=7)
     ax.set_title("time to find the target")
     fig.tight_layout()
