@@ -21,8 +21,9 @@ from pcrgn.agents.base import Agent
 from pcrgn.agents.navigation import cell_centres, closest_pose, facing
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.transforms import make_pose
-from pcrgn.grasp.detector import AntipodalDetector, GraspDetector, GraspRequest, choose_submission
+from pcrgn.grasp.detector import AntipodalDetector, GraspDetector, GraspRequest, choose_submission, observed_surface
 from pcrgn.grasp.normals import estimate_normals
+from pcrgn.grasp.physical import physical_tiers
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.object_map import ObservedObject
@@ -31,13 +32,15 @@ from pcrgn.perception.segmenter import GroundTruthSegmenter, Segmenter
 from pcrgn.search.priors import load_priors
 from pcrgn.search.rspc import RSPC, approach_pose
 from pcrgn.sim.planner import UnreachableGoal
-from pcrgn.sim.robot import ReachError
+from pcrgn.sim.robot import ReachError, base_pose, grasps_within_reach
 
 ROOM_PANS = (0.0, 0.8, 1.6, 2.4, -0.8, -1.6, -2.4)
 FURNITURE_PANS = (0.0, 0.7, -0.7)
 ROOM_TILT, FURNITURE_TILT = 0.45, 0.65
 ARRIVAL_MARGIN = 0.3
 """Stay this far inside the search radius when approaching the target (m)."""
+PHYSICAL_MARGIN = 0.55
+"""Under physical rules, how far inside the search radius the robot stops, when it can (m)."""
 PLACE_DISTANCE = 1.1
 """How close (2-D) to the goal table the robot stops to place (m); the rule allows 1.5."""
 HAND_VIEWS = ((0.0, 0.28, 0.16), (1.0, 0.25, 0.16), (-1.0, 0.25, 0.16), (np.pi, 0.25, 0.12))
@@ -122,6 +125,13 @@ class PcrgnAgent(Agent):
         self.last_grasps = (request, grasps, scores)
         if len(grasps) == 0:
             return self.client.submit_grasps(np.zeros((0, 17)))
+        if self.client.rules.physical:  # the first grasp is executed: reachable and reliable first
+            tiers = physical_tiers(grasps, observed_surface(request), support)
+            x, y, yaw = self.client.base_pose()
+            tiers[~grasps_within_reach(grasps.hand_poses(), base_pose(x, y, yaw), self.client.robot)] += 10
+            order = np.lexsort((-scores, tiers))
+            grasps, scores = grasps[order], scores[order]
+            return self.client.submit_grasps(grasps[:1])
         return self.client.submit_grasps(choose_submission(grasps, scores))
 
     def place(self) -> bool:
@@ -201,7 +211,11 @@ class PcrgnAgent(Agent):
         return room[0] <= point[0] <= room[2] and room[1] <= point[1] <= room[3]
 
     def _approach(self, target: ObservedObject) -> bool:
-        pose = approach_pose(self.costmap, target.centroid, self._xy(), self.client.rules.search_radius, ARRIVAL_MARGIN)
+        radius = self.client.rules.search_radius
+        pose = None
+        if self.client.rules.physical:  # stand closer, so the arm reaches the grasp
+            pose = approach_pose(self.costmap, target.centroid, self._xy(), radius, PHYSICAL_MARGIN)
+        pose = pose or approach_pose(self.costmap, target.centroid, self._xy(), radius, ARRIVAL_MARGIN)
         if pose is None:
             return False
         self.client.move_to(*pose)

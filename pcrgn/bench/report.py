@@ -16,11 +16,12 @@ from pcrgn.sim.house import house  # noqa: E402
 from pcrgn.sim.maps import house_costmap  # noqa: E402
 from pcrgn.viz.topdown import save_map  # noqa: E402
 
-COLUMNS = ("agent", "track", "rules", "clock", "n", "total", "search", "grasp", "place", "SPL", "T_search", "compute")
+COLUMNS = ("agent", "track", "rules", "clock", "GT masks", "n", "total", "search", "grasp", "place", "SPL", "T_search", "compute")
 
 
 def label(data: dict) -> str:
-    return f"{data['agent']} / {data['track']} / {data['rules']} / {data['clock']}"
+    masks = " / GT masks" if data.get("segmentation") else ""
+    return f"{data['agent']} / {data['track']} / {data['rules']} / {data['clock']}{masks}"
 
 
 def summary_rows(files: list[dict]) -> list[list[str]]:
@@ -33,7 +34,7 @@ def summary_rows(files: list[dict]) -> list[list[str]]:
             value = a.get(key)
             return "-" if value is None else f"{value:.{digits}f}"
 
-        rows.append([data["agent"], data["track"], data["rules"], data["clock"], str(a["n"]),
+        rows.append([data["agent"], data["track"], data["rules"], data["clock"], "yes" if data.get("segmentation") else "no", str(a["n"]),
                      f"{a['mean']:.1f} ± {a['ci95']:.1f}", fmt("mean_search"), fmt("mean_grasp"), fmt("mean_place"),
                      fmt("mean_spl", 2), fmt("mean_t_search"), fmt("mean_compute_s", 2)])
     return rows

@@ -42,6 +42,17 @@ class GraspRequest:
     otherwise they are estimated on the fused cloud."""
 
 
+def observed_surface(request: GraspRequest) -> ObjectModelPoints:
+    """The target's observed cloud as a scoring model: resampled to the models' density, with
+    the request's per-view normals or normals estimated on the fused cloud."""
+    if request.normals is None:
+        points = voxel_downsample(request.target, MODEL_SPACING)
+        return ObjectModelPoints(points, estimate_normals(points))
+    points, normals = voxel_downsample(request.target, MODEL_SPACING, request.normals)
+    oriented = np.linalg.norm(normals, axis=1) > 0.5
+    return ObjectModelPoints(points[oriented], normals[oriented])
+
+
 class GraspDetector(ABC):
     """Ranks grasps for one target."""
 
@@ -61,13 +72,8 @@ class AntipodalDetector(GraspDetector):
     def detect(self, request: GraspRequest, rng: np.random.Generator) -> tuple[GraspSet, np.ndarray]:
         if len(request.target) < 20:
             return GraspSet(np.zeros((0, 17))), np.zeros(0)
-        if request.normals is None:
-            points = voxel_downsample(request.target, MODEL_SPACING)
-            normals = estimate_normals(points)
-        else:
-            points, normals = voxel_downsample(request.target, MODEL_SPACING, request.normals)
-            oriented = np.linalg.norm(normals, axis=1) > 0.5
-            points, normals = points[oriented], normals[oriented]
+        surface = observed_surface(request)
+        points, normals = surface.points, surface.normals
         candidates = antipodal_grasps(points, normals, self.seeds, rng)
         keep = candidates.rotations[:, 2, 0] <= self.max_up
         candidates = candidates[np.flatnonzero(keep)]
@@ -78,7 +84,7 @@ class AntipodalDetector(GraspDetector):
             candidates = candidates[np.flatnonzero(collision_free(candidates, scene))]
         if len(candidates) == 0:
             return candidates, np.zeros(0)
-        scores = grasp_scores(candidates, ObjectModelPoints(points, normals)).score
+        scores = grasp_scores(candidates, surface).score
         order = np.argsort(-scores, kind="stable")
         return candidates[order], scores[order]
 
