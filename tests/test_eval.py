@@ -80,6 +80,15 @@ def test_evaluation_resumes_without_redoing_finished_episodes(tmp_path, crashing
         evaluate(EvalConfig("crashing", "grasp", clock="sim"), [(0, 0)], out)
 
 
+def test_parallel_evaluation_on_ray_matches_the_serial_one(tmp_path) -> None:
+    config = EvalConfig("baseline", "easy", clock="sim")
+    pairs = [(0, 0), (1, 0)]
+    serial = evaluate(config, pairs, tmp_path / "serial.json")
+    parallel = evaluate(config, pairs, tmp_path / "ray.json", workers=2)
+    key = lambda e: (e["scene_seed"], e["episode_seed"])  # noqa: E731
+    assert [stable(e) for e in sorted(serial["episodes"], key=key)] == [stable(e) for e in sorted(parallel["episodes"], key=key)]
+
+
 def test_aggregate_by_hand() -> None:
     episodes = [{"total": t, "state": "FINISHED", "search": 1.0, "grasp": 2.0, "place": 3.0} for t in (10.0, 20.0, 30.0)]
     result = aggregate(episodes)

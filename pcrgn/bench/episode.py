@@ -93,13 +93,18 @@ class Episode:
         if self.log.state in (FINISHED, FAILED):
             raise EpisodeOver(f"{request}: the episode is over ({self.log.state}: {self.log.failure or 'finished'})")
         if self.now() > self.rules.kill_time:
-            self._fail(f"killed at {self.rules.kill_time:.0f} s (elapsed {self.now():.1f} s)")
+            self.fail(f"killed at {self.rules.kill_time:.0f} s (elapsed {self.now():.1f} s)")
             raise EpisodeOver(self.log.failure)
 
     def _end(self) -> None:
         self._last_return = time.perf_counter()
 
-    def _fail(self, reason: str) -> None:
+    def start_agent_clock(self) -> None:
+        """Agent compute counts from now (after the agent's own reset)."""
+        self._end()
+
+    def fail(self, reason: str) -> None:
+        """End the episode in FAILED with `reason`, keeping the score earned."""
         self.log.state, self.log.failure = FAILED, reason
 
     def _advance(self, state: str) -> None:
@@ -107,7 +112,7 @@ class Episode:
 
     def _expect(self, request: str, state: str) -> bool:
         if self.log.state != state:
-            self._fail(f"{request} out of order: the episode is in {self.log.state}, it needs {state}")
+            self.fail(f"{request} out of order: the episode is in {self.log.state}, it needs {state}")
             return False
         return True
 
@@ -174,7 +179,7 @@ class Episode:
             distance = float(np.linalg.norm(np.array([x, y, 0.0]) - target))
             self.log.arrival_distance = distance
             if distance >= self.rules.search_radius:
-                self._fail(f"arrival declared {distance:.2f} m from the target (needs < {self.rules.search_radius} m)")
+                self.fail(f"arrival declared {distance:.2f} m from the target (needs < {self.rules.search_radius} m)")
                 return False
             self.log.t_search = self.now()
             self.log.path_at_arrival = self.log.path_length
@@ -199,7 +204,7 @@ class Episode:
                 score = self._lift(grasps, score)
             self.log.grasp = score
             if score <= 0:
-                self._fail(self.log.lift_reason if self.log.lift is False else "the grasps scored 0")
+                self.fail(self.log.lift_reason if self.log.lift is False else "the grasps scored 0")
                 return score
             self.log.t_grasp = self.now()
             self._advance(START_NAV_GOAL)
@@ -238,12 +243,12 @@ class Episode:
             distance = min(d for d, _ in distances)
             self.log.place_distance = distance
             if distance >= self.rules.place_radius:
-                self._fail(f"placement requested {distance:.2f} m from the nearest {self.task.goal_room} table (needs < {self.rules.place_radius} m)")
+                self.fail(f"placement requested {distance:.2f} m from the nearest {self.task.goal_room} table (needs < {self.rules.place_radius} m)")
                 return False
             try:
                 self.world.place(None if self.rules.physical else self.target_index, room=self.task.goal_room)
             except PlacementError as error:
-                self._fail(f"placement failed: {error}")
+                self.fail(f"placement failed: {error}")
                 return False
             self.log.t_place = self.now() - self.log.t_grasp
             self._advance(FINISHED)

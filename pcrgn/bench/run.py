@@ -59,23 +59,21 @@ def run_episode(config: EvalConfig, scene_seed: int, episode_seed: int, world: W
     scene_seed, episode_seed = validate_seed(scene_seed, "scene_seed"), validate_seed(episode_seed, "episode_seed")
     world = world or World()
     agent = agent or make_agent(config.agent)
-    if world._scene is None or world.house.seed != scene_seed:
-        world.reset(scene_seed, episode_seed)
-    task, target = make_task(world.house, episode_seed)
+    task, target = make_task(world.load(scene_seed), episode_seed)
     rules = Rules(config.rules)
     episode = Episode(world, task, target, rules, config.clock, config.segmentation_allowed)
     error = None
     started = time.perf_counter()
     try:
         agent.reset(task)
-        episode._last_return = time.perf_counter()
+        episode.start_agent_clock()
         agent.run(Client(episode, privileged=agent.privileged, observer=observer))
     except EpisodeOver:
         pass
     except Exception as exc:  # an agent's bug must not stop the evaluation
         error = f"{type(exc).__name__}: {exc}"
         if episode.log.state not in (FINISHED, FAILED):
-            episode._fail(f"agent raised {error}")
+            episode.fail(f"agent raised {error}")
         error = error + "\n" + traceback.format_exc(limit=4)
     log = episode.log
     if log.state not in (FINISHED, FAILED):

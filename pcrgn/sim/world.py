@@ -89,9 +89,8 @@ class World:
         The episode seed draws the robot's start: a free, reachable floor position at least
         START_CLEARANCE from obstacles, with a random heading.
         """
-        scene_seed, episode_seed = validate_seed(scene_seed, "scene_seed"), validate_seed(episode_seed, "episode_seed")
-        if self._scene is None or self._scene.house.seed != scene_seed:
-            self._build(scene_seed)
+        episode_seed = validate_seed(episode_seed, "episode_seed")
+        self.load(scene_seed)
         scene = self.scene
         # A full reset (solver warm start, time, controls) so that an episode never depends on
         # the episodes before it; then the settled object poses.
@@ -108,6 +107,13 @@ class World:
         self._hand_pose = stowed_hand_pose(base_pose(x, y, yaw), self.config.robot)
         self._hand.open_to(GRIPPER_MAX_WIDTH)
         self._sync()
+
+    def load(self, scene_seed: int) -> HouseSpec:
+        """Build the house of `scene_seed` unless it is the one already built; its spec."""
+        scene_seed = validate_seed(scene_seed, "scene_seed")
+        if self._scene is None or self._scene.house.seed != scene_seed:
+            self._build(scene_seed)
+        return self.scene.house
 
     def _build(self, scene_seed: int) -> None:
         if self._rig is not None:
@@ -145,7 +151,8 @@ class World:
 
     def cost_map(self) -> CostMap:
         """The house's occupancy grid, inflated by the robot radius, as MRGNC gives it."""
-        self.scene
+        if self._scene is None:
+            raise RuntimeError("call reset(scene_seed, episode_seed) before anything else")
         return self._costmap
 
     @property
