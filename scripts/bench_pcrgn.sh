@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# PCRGN (ground-truth masks for now) on the test split, sim clock; then all three agents under
-# the physical rules. Results land in benchmarks/results/.
+# PCRGN (ground-truth masks for now) on the test split, sim clock, and once on the realtime
+# clock; then all three agents under the physical rules. Results land in benchmarks/results/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=benchmarks/results
@@ -11,6 +11,8 @@ pcrgn eval --agent pcrgn --track grasp --split test --clock sim --workers "$w" -
 pcrgn eval --agent pcrgn --track search --segmentation --split test --clock sim --workers "$w" --out "$out/pcrgn_search_gt_masks.json"
 pcrgn eval --agent oracle --track search --segmentation --split test --clock sim --workers "$w" --out "$out/oracle_search_gt_masks.json"
 pcrgn eval --agent baseline --track search --segmentation --split test --clock sim --workers "$w" --out "$out/baseline_search_gt_masks.json"
+# PCRGN's compute time counts on the realtime clock; one worker, so that it is measured alone.
+pcrgn eval --agent pcrgn --track easy --split test --clock realtime --workers 1 --out "$out/pcrgn_easy_realtime.json"
 for agent in oracle baseline pcrgn; do
   pcrgn eval --agent "$agent" --track easy --rules physical --split test --clock sim --workers "$w" \
     --out "$out/${agent}_easy_physical.json"

@@ -122,6 +122,9 @@ class PcrgnAgent(Agent):
         else:  # no close view was within reach: the head camera's fused cloud
             request = GraspRequest(target.points, np.zeros((0, 3)), support_height=support)
         grasps, scores = self.detector.detect(request, self.rng)
+        if len(grasps) == 0 and views.points:  # recovery: the head views' fused cloud instead
+            request = GraspRequest(target.points, request.scene, support_height=support)
+            grasps, scores = self.detector.detect(request, self.rng)
         self.last_grasps = (request, grasps, scores)
         if len(grasps) == 0:
             return self.client.submit_grasps(np.zeros((0, 17)))

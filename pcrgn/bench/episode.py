@@ -13,8 +13,10 @@ agent's measured compute time between requests, as the challenge's wall clock di
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -31,6 +33,21 @@ from pcrgn.sim.world import Move, PlacementError, World
 
 START_NAV, START_GSP, START_NAV_GOAL, FINISHED, FAILED = "START_NAV", "START_GSP", "START_NAV_GOAL", "FINISHED", "FAILED"
 GRASP_FRAMES = ("world", "head", "hand")
+
+
+def _request(method: Callable) -> Callable:
+    """Make `method` a protocol request: the agent's compute time before it is accounted, a
+    finished or overdue episode refuses it, and the agent's clock restarts when it returns."""
+
+    @functools.wraps(method)
+    def request(self: "Episode", *args, **kwargs):
+        self._begin(method.__name__)
+        try:
+            return method(self, *args, **kwargs)
+        finally:
+            self._end()
+
+    return request
 
 
 class EpisodeOver(RuntimeError):
@@ -117,100 +134,75 @@ class Episode:
         return True
 
     # ----- sensing and motion (any running state) --------------------------------------------
+    @_request
     def sensors(self, camera: str, segmentation: bool = False) -> Frame:
-        self._begin("sensors")
-        try:
-            return self.world.sensors(camera, segmentation)
-        finally:
-            self._end()
+        return self.world.sensors(camera, segmentation)
 
+    @_request
     def cost_map(self) -> CostMap:
-        self._begin("cost_map")
-        try:
-            return self.world.cost_map()
-        finally:
-            self._end()
+        return self.world.cost_map()
 
+    @_request
     def base_pose(self) -> tuple[float, float, float]:
-        self._begin("base_pose")
-        self._end()
         return self.world.base
 
+    @_request
     def move_to(self, x: float, y: float, yaw: float) -> Move:
-        self._begin("move_to")
-        try:
-            move = self.world.move_to(x, y, yaw)
-            self.log.path_length += move.length
-            self.log.trajectory.extend((float(px), float(py)) for px, py in move.path[1:])
-            return move
-        finally:
-            self._end()
+        move = self.world.move_to(x, y, yaw)
+        self.log.path_length += move.length
+        self.log.trajectory.extend((float(px), float(py)) for px, py in move.path[1:])
+        return move
 
+    @_request
     def look(self, pan: float, tilt: float) -> float:
-        self._begin("look")
-        try:
-            return self.world.look(pan, tilt)
-        finally:
-            self._end()
+        return self.world.look(pan, tilt)
 
+    @_request
     def move_hand(self, pose: np.ndarray) -> float:
-        self._begin("move_hand")
-        try:
-            return self.world.move_hand(pose)
-        finally:
-            self._end()
+        return self.world.move_hand(pose)
 
+    @_request
     def stow_hand(self) -> float:
-        self._begin("stow_hand")
-        try:
-            return self.world.stow_hand()
-        finally:
-            self._end()
+        return self.world.stow_hand()
 
     # ----- the scored requests ----------------------------------------------------------------
+    @_request
     def declare_arrival(self) -> bool:
         """The agent says it is at the target: scored when within the search radius."""
-        self._begin("declare_arrival")
-        try:
-            if not self._expect("declare_arrival", START_NAV):
-                return False
-            x, y, _ = self.world.base
-            target = self.world.object_position(self.target_index)
-            distance = float(np.linalg.norm(np.array([x, y, 0.0]) - target))
-            self.log.arrival_distance = distance
-            if distance >= self.rules.search_radius:
-                self.fail(f"arrival declared {distance:.2f} m from the target (needs < {self.rules.search_radius} m)")
-                return False
-            self.log.t_search = self.now()
-            self.log.path_at_arrival = self.log.path_length
-            self._advance(START_GSP)
-            return True
-        finally:
-            self._end()
+        if not self._expect("declare_arrival", START_NAV):
+            return False
+        x, y, _ = self.world.base
+        target = self.world.object_position(self.target_index)
+        distance = float(np.linalg.norm(np.array([x, y, 0.0]) - target))
+        self.log.arrival_distance = distance
+        if distance >= self.rules.search_radius:
+            self.fail(f"arrival declared {distance:.2f} m from the target (needs < {self.rules.search_radius} m)")
+            return False
+        self.log.t_search = self.now()
+        self.log.path_at_arrival = self.log.path_length
+        self._advance(START_GSP)
+        return True
 
+    @_request
     def submit_grasps(self, grasps: GraspSet | np.ndarray, frame: str = "world") -> float:
         """Score the grasps (first `max_grasps`) on the target's model; returns the grasp score."""
-        self._begin("submit_grasps")
-        try:
-            if not self._expect("submit_grasps", START_GSP):
-                return 0.0
-            grasps = self._to_world(grasps, frame)[: self.rules.max_grasps]
-            position, rotation = self.world.scene.object_pose(self.target_index)
-            points, normals = self._target_model
-            model = ObjectModelPoints(points @ rotation.T + position, normals @ rotation.T)
-            score, terms = mean_grasp_score(grasps, model, self.rules.max_grasps)
-            self.log.grasp_terms = _records(terms)
-            if self.rules.physical and score > 0:
-                score = self._lift(grasps, score)
-            self.log.grasp = score
-            if score <= 0:
-                self.fail(self.log.lift_reason if self.log.lift is False else "the grasps scored 0")
-                return score
-            self.log.t_grasp = self.now()
-            self._advance(START_NAV_GOAL)
+        if not self._expect("submit_grasps", START_GSP):
+            return 0.0
+        grasps = self._to_world(grasps, frame)[: self.rules.max_grasps]
+        position, rotation = self.world.scene.object_pose(self.target_index)
+        points, normals = self._target_model
+        model = ObjectModelPoints(points @ rotation.T + position, normals @ rotation.T)
+        score, terms = mean_grasp_score(grasps, model, self.rules.max_grasps)
+        self.log.grasp_terms = _records(terms)
+        if self.rules.physical and score > 0:
+            score = self._lift(grasps, score)
+        self.log.grasp = score
+        if score <= 0:
+            self.fail(self.log.lift_reason if self.log.lift is False else "the grasps scored 0")
             return score
-        finally:
-            self._end()
+        self.log.t_grasp = self.now()
+        self._advance(START_NAV_GOAL)
+        return score
 
     def _to_world(self, grasps: GraspSet | np.ndarray, frame: str) -> GraspSet:
         check_choice(frame, GRASP_FRAMES, "grasp frame")
@@ -233,28 +225,25 @@ class Episode:
             self.log.lift_reason = f"physical grasp failed: {self.log.lift_reason}"
         return score if held else 0.0
 
+    @_request
     def request_place(self) -> bool:
         """The agent asks to place: scored within the place radius of a goal-room table."""
-        self._begin("request_place")
+        if not self._expect("request_place", START_NAV_GOAL):
+            return False
+        distances = self.world.table_distances(self.task.goal_room)
+        distance = min(d for d, _ in distances)
+        self.log.place_distance = distance
+        if distance >= self.rules.place_radius:
+            self.fail(f"placement requested {distance:.2f} m from the nearest {self.task.goal_room} table (needs < {self.rules.place_radius} m)")
+            return False
         try:
-            if not self._expect("request_place", START_NAV_GOAL):
-                return False
-            distances = self.world.table_distances(self.task.goal_room)
-            distance = min(d for d, _ in distances)
-            self.log.place_distance = distance
-            if distance >= self.rules.place_radius:
-                self.fail(f"placement requested {distance:.2f} m from the nearest {self.task.goal_room} table (needs < {self.rules.place_radius} m)")
-                return False
-            try:
-                self.world.place(None if self.rules.physical else self.target_index, room=self.task.goal_room)
-            except PlacementError as error:
-                self.fail(f"placement failed: {error}")
-                return False
-            self.log.t_place = self.now() - self.log.t_grasp
-            self._advance(FINISHED)
-            return True
-        finally:
-            self._end()
+            self.world.place(None if self.rules.physical else self.target_index, room=self.task.goal_room)
+        except PlacementError as error:
+            self.fail(f"placement failed: {error}")
+            return False
+        self.log.t_place = self.now() - self.log.t_grasp
+        self._advance(FINISHED)
+        return True
 
     # ----- reference quantities ---------------------------------------------------------------
     def _shortest_search_path(self) -> float:
