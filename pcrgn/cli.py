@@ -21,7 +21,10 @@ def demo(
     """Run one full PCRGN episode (easy track) and write what it saw and did."""
     from pcrgn.demo import run_demo
 
-    result = run_demo(out, seed, episode_seed, clock=clock)
+    try:
+        result = run_demo(out, seed, episode_seed, clock=clock)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
     typer.echo(result["instruction"])
     typer.echo(f"search {result['search']:.1f} + grasp {result['grasp']:.1f} + place {result['place']:.1f} "
                f"= {result['total']:.1f} ({result['state']}{': ' + result['failure'] if result['failure'] else ''})")
@@ -39,7 +42,11 @@ def scene_show(
     """Write a top-down map and the head and hand camera views from the start pose."""
     from pcrgn.sim.show import show_scene
 
-    for path in show_scene(seed, episode_seed, out, width, height):
+    try:
+        paths = show_scene(seed, episode_seed, out, width, height)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    for path in paths:
         typer.echo(f"wrote {path}")
 
 
