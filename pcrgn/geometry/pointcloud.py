@@ -29,7 +29,11 @@ def voxel_downsample(points: np.ndarray, voxel_size: float,
         return (points.copy(), normals.copy()) if normals is not None else points.copy()
 
     keys = np.floor((points - (points.min(axis=0) - 0.5 * voxel_size)) / voxel_size).astype(np.int64)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    # One integer per voxel, x most significant: a 1-D unique is far faster than unique rows,
+    # and sorts the voxels in the same (x, y, z) order.
+    dims = keys.max(axis=0) + 1
+    linear = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
+    _, inverse, counts = np.unique(linear, return_inverse=True, return_counts=True)
     inverse = inverse.ravel()
 
     def voxel_mean(values: np.ndarray) -> np.ndarray:
