@@ -9,7 +9,9 @@ from pcrgn.geometry.camera import backproject
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import transform_points
 from pcrgn.sim.planner import UnreachableGoal, nearest_reachable
-from pcrgn.sim.robot import ReachError
+from pcrgn.sim.house import house
+from pcrgn.sim.robot import ReachError, RobotConfig
+from pcrgn.sim.scene import build_scene
 from pcrgn.sim.sensors import SegmentationRefused
 from pcrgn.sim.world import PlacementError, World, WorldConfig
 from tests.conftest import SMALL_CAMERA
@@ -231,3 +233,14 @@ def test_grasp_in_free_space_lifts_nothing(world: World) -> None:
     assert not outcome.lifted and "nothing" in outcome.reason
     assert world.held is None and world.clock.now > 0
 
+
+
+@pytest.mark.parametrize("seed", [1, 5, 17, 42, 80, 99])
+def test_every_house_settles_with_nothing_falling_or_interpenetrating(seed: int) -> None:
+    scene = build_scene(house(seed), RobotConfig(), 45.0, 45.0, (320, 240))
+    report = scene.settle_report
+    assert report["max_displacement_m"] < 0.005 and report["max_rotation_deg"] < 2.0
+    assert report["max_penetration_m"] < 0.002
+    for index, placement in enumerate(scene.house.objects):
+        position, _ = scene.object_pose(index)
+        assert np.linalg.norm(position - np.array(placement.position)) < 0.005
