@@ -8,10 +8,21 @@ import numpy as np
 import pytest
 
 from pcrgn.agents.navigation import closest_pose, near_point, near_rectangle
-from pcrgn.bench.episode import FAILED, FINISHED, START_GSP, START_NAV_GOAL, Episode, EpisodeOver
+from pcrgn.bench.episode import (
+    FAILED,
+    FINISHED,
+    START_GSP,
+    START_NAV_GOAL,
+    Episode,
+    EpisodeOver,
+)
 from pcrgn.bench.rules import Rules
 from pcrgn.bench.tasks import make_task
-from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores, mean_grasp_score
+from pcrgn.geometry.grasp_quality import (
+    ObjectModelPoints,
+    grasp_scores,
+    mean_grasp_score,
+)
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import invert_pose, transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps

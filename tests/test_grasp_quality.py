@@ -4,9 +4,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pcrgn.geometry.grasp_quality import (FRICTION_COEFFICIENTS, LINE_RADIUS, GripperModel,
-                                          ObjectModelPoints, collision_free, force_closure_coefficient,
-                                          grasp_scores, mean_grasp_score, normal_aligned_count)
+from pcrgn.geometry.grasp_quality import (
+    FRICTION_COEFFICIENTS,
+    LINE_RADIUS,
+    GripperModel,
+    ObjectModelPoints,
+    collision_free,
+    force_closure_coefficient,
+    grasp_scores,
+    mean_grasp_score,
+    normal_aligned_count,
+)
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.sim.assets.objects import make_object
 

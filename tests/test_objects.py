@@ -1,14 +1,19 @@
 """Tests for the procedural convex-part object models (pcrgn.sim.assets)."""
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 import trimesh
 from scipy.spatial import ConvexHull
 
-from pcrgn.sim.assets.objects import (CATEGORIES, ObjectModel, center_of_mass, grasp_width,
-                                      make_object, part_masses)
+from pcrgn.sim.assets.objects import (
+    CATEGORIES,
+    ObjectModel,
+    center_of_mass,
+    grasp_width,
+    make_object,
+    part_masses,
+)
 from pcrgn.sim.assets.shapes import mesh_area, signed_distances
 
 SEEDS = (0, 1, 7)

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from pcrgn.bench.rules import Rules, place_score, search_score, time_fraction, track_scores
+from pcrgn.bench.rules import (
+    Rules,
+    place_score,
+    search_score,
+    time_fraction,
+    track_scores,
+)
 
 RULES = Rules()
 

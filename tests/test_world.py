@@ -8,8 +8,8 @@ import pytest
 from pcrgn.geometry.camera import backproject
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import transform_points
-from pcrgn.sim.planner import UnreachableGoal, nearest_reachable
 from pcrgn.sim.house import house
+from pcrgn.sim.planner import UnreachableGoal, nearest_reachable
 from pcrgn.sim.robot import ReachError, RobotConfig
 from pcrgn.sim.scene import build_scene
 from pcrgn.sim.sensors import SegmentationRefused

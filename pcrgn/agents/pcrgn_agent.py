@@ -21,7 +21,13 @@ from pcrgn.agents.base import Agent
 from pcrgn.agents.navigation import cell_centres, closest_pose, facing
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.transforms import make_pose
-from pcrgn.grasp.detector import AntipodalDetector, GraspDetector, GraspRequest, choose_submission, observed_surface
+from pcrgn.grasp.detector import (
+    AntipodalDetector,
+    GraspDetector,
+    GraspRequest,
+    choose_submission,
+    observed_surface,
+)
 from pcrgn.grasp.normals import estimate_normals
 from pcrgn.grasp.physical import physical_tiers
 from pcrgn.perception.clouds import masked_cloud

@@ -22,13 +22,17 @@ import numpy as np
 
 from pcrgn.bench.rules import CLOCKS, Rules, check_choice
 from pcrgn.bench.tasks import Task
-from pcrgn.geometry.grasp_quality import GraspScores, ObjectModelPoints, mean_grasp_score
+from pcrgn.geometry.frame import Frame
+from pcrgn.geometry.grasp_quality import (
+    GraspScores,
+    ObjectModelPoints,
+    mean_grasp_score,
+)
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import make_pose
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.planner import UnreachableGoal, path_distances, path_length, plan_path
 from pcrgn.sim.robot import ReachError
-from pcrgn.geometry.frame import Frame
 from pcrgn.sim.world import Move, PlacementError, World
 
 START_NAV, START_GSP, START_NAV_GOAL, FINISHED, FAILED = "START_NAV", "START_GSP", "START_NAV_GOAL", "FINISHED", "FAILED"

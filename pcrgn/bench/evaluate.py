@@ -9,7 +9,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable, Iterable
 
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 from pcrgn.bench import results
 from pcrgn.bench.run import EvalConfig, run_episode

@@ -12,13 +12,13 @@ import numpy as np
 from pcrgn.bench.episode import Episode
 from pcrgn.bench.rules import Rules
 from pcrgn.bench.tasks import Task
+from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.sim.assets.objects import ObjectModel
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.house import HouseSpec
 from pcrgn.sim.planner import plan_path
 from pcrgn.sim.robot import RobotConfig
-from pcrgn.geometry.frame import Frame
 from pcrgn.sim.world import Move
 
 

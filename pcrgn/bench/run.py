@@ -12,7 +12,15 @@ from pcrgn.agents.base import Agent
 from pcrgn.bench.episode import FAILED, FINISHED, Episode, EpisodeOver
 from pcrgn.bench.protocol import Client
 from pcrgn.bench.rules import (
-    CLOCKS, RULES, SEGMENTATION_BY_TRACK, TRACKS, Rules, check_choice, place_score, search_score, track_scores,
+    CLOCKS,
+    RULES,
+    SEGMENTATION_BY_TRACK,
+    TRACKS,
+    Rules,
+    check_choice,
+    place_score,
+    search_score,
+    track_scores,
 )
 from pcrgn.bench.tasks import make_task
 from pcrgn.geometry.frame import Frame

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from pcrgn.geometry.camera import backproject
-from pcrgn.geometry.transforms import transform_points
 from pcrgn.geometry.frame import Frame
+from pcrgn.geometry.transforms import transform_points
 
 
 def masked_cloud(frame: Frame, mask: np.ndarray, max_depth: float = 6.0) -> np.ndarray:

@@ -8,9 +8,9 @@ from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.pointcloud import voxel_downsample
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
-from pcrgn.sim.assets.furniture import FURNITURE_CATEGORIES
 from pcrgn.perception.object_map import ObjectMap, ObservedObject
 from pcrgn.perception.segmenter import Segmenter
+from pcrgn.sim.assets.furniture import FURNITURE_CATEGORIES
 
 SKIPPED_CATEGORIES = frozenset({"wall"})
 """Detections of these categories never enter the map."""

@@ -18,7 +18,12 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from pcrgn.geometry.transforms import invert_pose, make_pose, rotation_z, transform_points
+from pcrgn.geometry.transforms import (
+    invert_pose,
+    make_pose,
+    rotation_z,
+    transform_points,
+)
 
 GRIPPER_MAX_WIDTH = 0.10
 FINGER_LENGTH = 0.06

@@ -15,8 +15,15 @@ import mujoco
 import numpy as np
 
 from pcrgn.geometry.camera import Intrinsics, cv_pose_from_mujoco
+from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.grasps import GraspSet
-from pcrgn.geometry.transforms import invert_pose, is_rotation, make_pose, quat_from_matrix, wrap_angle
+from pcrgn.geometry.transforms import (
+    invert_pose,
+    is_rotation,
+    make_pose,
+    quat_from_matrix,
+    wrap_angle,
+)
 from pcrgn.sim.clock import MotionTimes, SimClock
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.house import HouseSpec, house
@@ -25,10 +32,15 @@ from pcrgn.sim.manipulation import GraspOutcome, Hand, execute_grasp, release
 from pcrgn.sim.maps import SEARCH_RADIUS, house_costmap
 from pcrgn.sim.planner import UnreachableGoal, path_length, plan_path, reachable_mask
 from pcrgn.sim.robot import (
-    GRIPPER_MAX_WIDTH, RobotConfig, base_pose, check_grasp_reach, check_reach, head_pose, stowed_hand_pose,
+    GRIPPER_MAX_WIDTH,
+    RobotConfig,
+    base_pose,
+    check_grasp_reach,
+    check_reach,
+    head_pose,
+    stowed_hand_pose,
 )
 from pcrgn.sim.scene import Scene, build_scene
-from pcrgn.geometry.frame import Frame
 from pcrgn.sim.sensors import CameraRig, SegmentationRefused, check_camera
 
 START_CLEARANCE = 0.5

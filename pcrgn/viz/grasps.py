@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pcrgn.geometry.gripper import FINGER_LENGTH  # noqa: E402
 from pcrgn.geometry.grasps import GraspSet  # noqa: E402
+from pcrgn.geometry.gripper import FINGER_LENGTH  # noqa: E402
 
 
 def gripper_lines(grasps: GraspSet) -> list[np.ndarray]:

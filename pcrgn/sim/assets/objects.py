@@ -14,9 +14,26 @@ from typing import Callable
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from .shapes import (RGBA, ConvexPart, annular_wedges, box, hull_part, lathe, loft, mesh_centroid,
-                     mesh_volume, prism, rect_section, ring, rot_y, rot_z, rounded_rect,
-                     sample_union_surface, section, transformed)
+from .shapes import (
+    RGBA,
+    ConvexPart,
+    annular_wedges,
+    box,
+    hull_part,
+    lathe,
+    loft,
+    mesh_centroid,
+    mesh_volume,
+    prism,
+    rect_section,
+    ring,
+    rot_y,
+    rot_z,
+    rounded_rect,
+    sample_union_surface,
+    section,
+    transformed,
+)
 
 CATEGORIES = ("crackers_box", "sugar_box", "can", "mustard_bottle", "spam_tin", "banana",
               "bowl", "mug", "drill", "scissors", "strawberry", "apple", "lemon", "peach",
