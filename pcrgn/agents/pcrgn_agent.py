@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 from pcrgn.agents.base import Agent
 from pcrgn.agents.navigation import cell_centres, closest_pose, facing
 from pcrgn.bench.protocol import Client
+from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.transforms import make_pose
 from pcrgn.grasp.detector import (
     AntipodalDetector,
@@ -34,7 +35,7 @@ from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.object_map import ObservedObject
 from pcrgn.perception.pipeline import Perception
-from pcrgn.perception.segmenter import GroundTruthSegmenter, Segmenter
+from pcrgn.perception.segmenter import Detection, GroundTruthSegmenter, Segmenter
 from pcrgn.search.priors import load_priors
 from pcrgn.search.rspc import RSPC, approach_pose
 from pcrgn.sim.planner import UnreachableGoal
@@ -162,12 +163,14 @@ class PcrgnAgent(Agent):
             self.client.look(pan, tilt)
             self._observe("head")
 
-    def _observe(self, camera: str):
+    def _observe(self, camera: str) -> tuple[Frame, list[Detection]]:
+        """Capture a frame, segment it once, and fuse what it shows into the object map."""
         frame = self.client.sensors(camera, segmentation=self.segmenter.needs_ground_truth and self.client.segmentation_allowed)
         if self.segmenter.needs_ground_truth and frame.segmentation is None:
-            return frame
-        self.perception.observe(frame, self.client.time())
-        return frame
+            return frame, []
+        detections = self.segmenter.detect(frame)
+        self.perception.observe(frame, self.client.time(), detections)
+        return frame, detections
 
     def _target(self, room) -> ObservedObject | None:
         """The largest target-category object seen inside the target room."""
@@ -194,11 +197,9 @@ class PcrgnAgent(Agent):
                 self.client.move_hand(make_pose(np.stack([approach, closing, np.cross(approach, closing)], axis=1), eye))
             except ReachError:
                 continue
-            frame = self._observe("hand")
-            if self.segmenter.needs_ground_truth and frame.segmentation is None:
-                continue
+            frame, detections = self._observe("hand")
             near = np.isfinite(frame.depth) & (frame.depth < 1.0)
-            wanted = [d.mask for d in self.segmenter.detect(frame) if d.category == self.task.target_category]
+            wanted = [d.mask for d in detections if d.category == self.task.target_category]
             mask = np.logical_or.reduce(wanted) if wanted else np.zeros_like(near)
             cloud = masked_cloud(frame, near & mask)
             cloud = cloud[np.linalg.norm(cloud - centre, axis=1) < 0.2]

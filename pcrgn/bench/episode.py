@@ -97,7 +97,6 @@ class Episode:
         self.log.trajectory.append((x, y))
         self.start = (x, y)
         self.shortest_path = self._shortest_search_path()
-        position, rotation = world.scene.object_pose(target_index)
         points, normals = world.scene.object_models[target_index].surface_points()
         self._target_model = (points, normals)
         self._last_return = time.perf_counter()

@@ -9,7 +9,7 @@ from pcrgn.geometry.pointcloud import voxel_downsample
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.object_map import ObjectMap, ObservedObject
-from pcrgn.perception.segmenter import Segmenter
+from pcrgn.perception.segmenter import Detection, Segmenter
 from pcrgn.sim.assets.furniture import FURNITURE_CATEGORIES
 
 SKIPPED_CATEGORIES = frozenset({"wall"})
@@ -38,10 +38,13 @@ class Perception:
         self.max_depth, self.min_points = max_depth, min_points
         self.map = object_map or ObjectMap()
 
-    def observe(self, frame: Frame, time: float) -> list[ObservedObject]:
-        """Fuse every instance detected in `frame` into the map; the objects updated, by key."""
+    def observe(self, frame: Frame, time: float, detections: list[Detection] | None = None) -> list[ObservedObject]:
+        """Fuse every instance detected in `frame` into the map; the objects updated, by key.
+
+        `detections` are the segmenter's output for this frame when the caller already has it.
+        """
         updated: dict[int, ObservedObject] = {}
-        for detection in self.segmenter.detect(frame):
+        for detection in self.segmenter.detect(frame) if detections is None else detections:
             if detection.category in SKIPPED_CATEGORIES:
                 continue
             points = masked_cloud(frame, detection.mask, self.max_depth)
