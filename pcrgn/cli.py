@@ -26,8 +26,10 @@ def demo(
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
     typer.echo(result["instruction"])
-    typer.echo(f"search {result['search']:.1f} + grasp {result['grasp']:.1f} + place {result['place']:.1f} "
-               f"= {result['total']:.1f} ({result['state']}{': ' + result['failure'] if result['failure'] else ''})")
+    typer.echo(
+        f"search {result['search']:.1f} + grasp {result['grasp']:.1f} + place {result['place']:.1f} "
+        f"= {result['total']:.1f} ({result['state']}{': ' + result['failure'] if result['failure'] else ''})"
+    )
     typer.echo(f"wrote {out}/map.png, head_view.png, hand_view.png, grasps.png, episode.gif")
 
 
@@ -91,8 +93,11 @@ def eval_command(
     episodes: int = typer.Option(1, help="Episodes per scene (episode seeds 0..N-1)."),
     clock: str = typer.Option("realtime", help="realtime (sim + agent compute) | sim (reproducible)."),
     rules: str = typer.Option("mrgnc", help="mrgnc | physical."),
-    segmentation: bool = typer.Option(None, "--segmentation/--no-segmentation",
-                                      help="Allow ground-truth segmentation (default: the track's MRGNC channel)."),
+    segmentation: bool = typer.Option(
+        None,
+        "--segmentation/--no-segmentation",
+        help="Allow ground-truth segmentation (default: the track's MRGNC channel).",
+    ),
     workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
     out: Path = typer.Option(Path("out/results.json"), help="Results JSON (resumed when it exists)."),
@@ -117,8 +122,16 @@ def eval_command(
     for name in ("scene", "episode", "total", "search", "grasp", "place", "state", "failure"):
         table.add_column(name)
     for e in sorted(result["episodes"], key=lambda e: (e["scene_seed"], e["episode_seed"])):
-        table.add_row(str(e["scene_seed"]), str(e["episode_seed"]), f"{e['total']:.1f}", f"{e['search']:.1f}",
-                      f"{e['grasp']:.1f}", f"{e['place']:.1f}", e["state"], (e["failure"] or "")[:60])
+        table.add_row(
+            str(e["scene_seed"]),
+            str(e["episode_seed"]),
+            f"{e['total']:.1f}",
+            f"{e['search']:.1f}",
+            f"{e['grasp']:.1f}",
+            f"{e['place']:.1f}",
+            e["state"],
+            (e["failure"] or "")[:60],
+        )
     summary = Table()
     for name in COLUMNS:
         summary.add_column(name)

@@ -23,26 +23,49 @@ DEFAULT_SCENE, DEFAULT_EPISODE = 80, 0
 """The demo's embedded default: the first test scene."""
 
 
-def run_demo(out: Path, scene_seed: int = DEFAULT_SCENE, episode_seed: int = DEFAULT_EPISODE,
-             track: str = "easy", clock: str = "sim") -> dict:
+def run_demo(
+    out: Path,
+    scene_seed: int = DEFAULT_SCENE,
+    episode_seed: int = DEFAULT_EPISODE,
+    track: str = "easy",
+    clock: str = "sim",
+) -> dict:
     """Run the episode and write the pictures into `out`; returns the episode's result."""
     out.mkdir(parents=True, exist_ok=True)
     frames: list[Frame] = []
     agent = PcrgnAgent()
     world = World()
-    result = run_episode(EvalConfig("pcrgn", track, clock=clock, segmentation=True), scene_seed, episode_seed,
-                         world, agent=agent, observer=frames.append)
+    result = run_episode(
+        EvalConfig("pcrgn", track, clock=clock, segmentation=True),
+        scene_seed,
+        episode_seed,
+        world,
+        agent=agent,
+        observer=frames.append,
+    )
     house = world.house
-    save_map(out / "map.png", house, world.cost_map(), robot=world.base, trajectory=np.array(result["trajectory"]),
-             title=f"{result['instruction']}\ntotal {result['total']:.1f} ({result['state']})")
+    save_map(
+        out / "map.png",
+        house,
+        world.cost_map(),
+        robot=world.base,
+        trajectory=np.array(result["trajectory"]),
+        title=f"{result['instruction']}\ntotal {result['total']:.1f} ({result['state']})",
+    )
     for name in ("head", "hand"):
         seen = [f for f in frames if f.camera == name]
         if seen:
             save_frame_strip(out / f"{name}_view.png", max(seen, key=lambda f: _target_pixels(f, result)))
     if getattr(agent, "last_grasps", None) is not None:
         request, grasps, scores = agent.last_grasps
-        save_grasp_view(out / "grasps.png", request.target, grasps[:5], scores[:5], request.scene,
-                        title=f"{result['target']['category']}: best predicted grasps")
+        save_grasp_view(
+            out / "grasps.png",
+            request.target,
+            grasps[:5],
+            scores[:5],
+            request.scene,
+            title=f"{result['target']['category']}: best predicted grasps",
+        )
     _animation(out / "episode.gif", frames)
     return result
 

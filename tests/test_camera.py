@@ -83,12 +83,12 @@ def test_project_behind_camera_is_nan() -> None:
 @pytest.mark.parametrize(
     "kwargs,message",
     [
-        (dict(width=0, height=480, fx=500.0, fy=500.0, cx=320.0, cy=240.0), "width"),
-        (dict(width=640, height=-1, fx=500.0, fy=500.0, cx=320.0, cy=240.0), "height"),
-        (dict(width=640.5, height=480, fx=500.0, fy=500.0, cx=320.0, cy=240.0), "width"),
-        (dict(width=640, height=480, fx=0.0, fy=500.0, cx=320.0, cy=240.0), "fx"),
-        (dict(width=640, height=480, fx=500.0, fy=float("inf"), cx=320.0, cy=240.0), "fy"),
-        (dict(width=640, height=480, fx=500.0, fy=500.0, cx=float("nan"), cy=240.0), "cx"),
+        ({"width": 0, "height": 480, "fx": 500.0, "fy": 500.0, "cx": 320.0, "cy": 240.0}, "width"),
+        ({"width": 640, "height": -1, "fx": 500.0, "fy": 500.0, "cx": 320.0, "cy": 240.0}, "height"),
+        ({"width": 640.5, "height": 480, "fx": 500.0, "fy": 500.0, "cx": 320.0, "cy": 240.0}, "width"),
+        ({"width": 640, "height": 480, "fx": 0.0, "fy": 500.0, "cx": 320.0, "cy": 240.0}, "fx"),
+        ({"width": 640, "height": 480, "fx": 500.0, "fy": float("inf"), "cx": 320.0, "cy": 240.0}, "fy"),
+        ({"width": 640, "height": 480, "fx": 500.0, "fy": 500.0, "cx": float("nan"), "cy": 240.0}, "cx"),
     ],
 )
 def test_intrinsics_validation(kwargs: dict, message: str) -> None:

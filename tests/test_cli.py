@@ -8,7 +8,9 @@ from pcrgn.cli import app
 
 
 def test_scene_show_writes_the_map_and_both_camera_views(tmp_path) -> None:
-    result = CliRunner().invoke(app, ["scene", "show", "--seed", "3", "--out", str(tmp_path), "--width", "320", "--height", "240"])
+    result = CliRunner().invoke(
+        app, ["scene", "show", "--seed", "3", "--out", str(tmp_path), "--width", "320", "--height", "240"]
+    )
     assert result.exit_code == 0, result.output
     for name in ("map.png", "head.png", "hand.png"):
         assert (tmp_path / name).stat().st_size > 10_000

@@ -1,4 +1,5 @@
 """Tests for pcrgn.perception.clustering: the object's cluster kept, the edge bleed dropped."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,7 +26,7 @@ def test_blob_kept_sparse_background_sheet_dropped() -> None:
     points = np.concatenate([blob, background])
     before = points.copy()
     keep = dominant_cluster(points)
-    assert keep[: len(blob)].all() and not keep[len(blob):].any()
+    assert keep[: len(blob)].all() and not keep[len(blob) :].any()
     np.testing.assert_array_equal(points, before)
 
 
@@ -36,7 +37,7 @@ def test_largest_cluster_wins_over_a_dense_sheet_bridged_by_a_sparse_chain() -> 
     labels = cluster_labels(points)
     assert len(np.unique(labels[labels >= 0])) == 2  # the 1 cm chain is too sparse to be core
     keep = dominant_cluster(points)
-    assert keep[: len(blob)].all() and not keep[len(blob): len(blob) + len(background)].any()
+    assert keep[: len(blob)].all() and not keep[len(blob) : len(blob) + len(background)].any()
 
 
 def test_single_cluster_kept_whole() -> None:

@@ -1,4 +1,5 @@
 """A tiny run of pcrgn.perception.edge_study: its keys, and zero error for the exact mask."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -104,7 +104,10 @@ def test_a_full_episode_scores_every_term_from_the_clock(world: World) -> None:
     # The target now stands on a table of the goal room.
     position = episode.world.object_position(episode.target_index)
     tables = [p for p in world.house.furniture if p.category == "table" and p.room == episode.task.goal_room]
-    assert any(p.footprint[0] <= position[0] <= p.footprint[2] and p.footprint[1] <= position[1] <= p.footprint[3] for p in tables)
+    assert any(
+        p.footprint[0] <= position[0] <= p.footprint[2] and p.footprint[1] <= position[1] <= p.footprint[3]
+        for p in tables
+    )
     with pytest.raises(EpisodeOver):
         episode.sensors("head")
 

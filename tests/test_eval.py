@@ -86,11 +86,15 @@ def test_parallel_evaluation_on_ray_matches_the_serial_one(tmp_path) -> None:
     serial = evaluate(config, pairs, tmp_path / "serial.json")
     parallel = evaluate(config, pairs, tmp_path / "ray.json", workers=2)
     key = lambda e: (e["scene_seed"], e["episode_seed"])  # noqa: E731
-    assert [stable(e) for e in sorted(serial["episodes"], key=key)] == [stable(e) for e in sorted(parallel["episodes"], key=key)]
+    assert [stable(e) for e in sorted(serial["episodes"], key=key)] == [
+        stable(e) for e in sorted(parallel["episodes"], key=key)
+    ]
 
 
 def test_aggregate_by_hand() -> None:
-    episodes = [{"total": t, "state": "FINISHED", "search": 1.0, "grasp": 2.0, "place": 3.0} for t in (10.0, 20.0, 30.0)]
+    episodes = [
+        {"total": t, "state": "FINISHED", "search": 1.0, "grasp": 2.0, "place": 3.0} for t in (10.0, 20.0, 30.0)
+    ]
     result = aggregate(episodes)
     assert result["mean"] == 20.0 and result["std"] == pytest.approx(10.0) and result["n"] == 3
     assert result["ci95"] == pytest.approx(1.96 * 10.0 / 3**0.5)
@@ -100,7 +104,9 @@ def test_aggregate_by_hand() -> None:
 def test_cli_eval_and_report_end_to_end(tmp_path) -> None:
     runner = CliRunner()
     out = tmp_path / "oracle.json"
-    result = runner.invoke(app, ["eval", "--agent", "oracle", "--seeds", "0", "--clock", "sim", "--track", "search", "--out", str(out)])
+    result = runner.invoke(
+        app, ["eval", "--agent", "oracle", "--seeds", "0", "--clock", "sim", "--track", "search", "--out", str(out)]
+    )
     assert result.exit_code == 0, result.output
     data = json.loads(out.read_text())
     assert data["track"] == "search" and data["episodes"][0]["total"] > 80

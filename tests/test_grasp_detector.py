@@ -69,7 +69,9 @@ def test_detector_ranks_filters_and_scores_on_the_observed_cloud() -> None:
 
 
 def test_detector_without_a_cloud_returns_nothing() -> None:
-    grasps, scores = AntipodalDetector().detect(GraspRequest(np.zeros((5, 3)), np.zeros((0, 3))), np.random.default_rng(0))
+    grasps, scores = AntipodalDetector().detect(
+        GraspRequest(np.zeros((5, 3)), np.zeros((0, 3))), np.random.default_rng(0)
+    )
     assert len(grasps) == 0 and len(scores) == 0
 
 

@@ -1,4 +1,5 @@
 """Tests for the MRGNC grasp metric (pcrgn.geometry.grasp_quality), worked out by hand."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -58,8 +59,13 @@ def frame(approach, closing) -> np.ndarray:
 
 
 def grasps(rotations, translations, width, depth, height=0.02) -> GraspSet:
-    return GraspSet.from_poses(np.asarray(rotations, float).reshape(-1, 3, 3),
-                               np.asarray(translations, float).reshape(-1, 3), width, depth, heights=height)
+    return GraspSet.from_poses(
+        np.asarray(rotations, float).reshape(-1, 3, 3),
+        np.asarray(translations, float).reshape(-1, 3),
+        width,
+        depth,
+        heights=height,
+    )
 
 
 BOX = (0.10, 0.06, 0.08)  # top face at z = 0.04, 0.06 m thick along y
@@ -83,10 +89,24 @@ def test_antipodal_top_down_box_scores_50(box):
     assert s.score[0] == pytest.approx(14 * 1 + 20 * (2 - 0.2)) == pytest.approx(50.0)
 
 
-@pytest.mark.parametrize("theta1, theta2, expected", [
-    (0, 0, 0.2), (5, 5, 0.2), (15, 15, 0.4), (30, 30, 0.6), (38, 38, 0.8), (40, 40, 1.0),
-    (45, 45, 1.0), (48, 48, 1.2), (55, 55, 1.6), (60, 60, 1.8), (62, 62, 2.0), (5, 40, 1.0), (62, 0, 2.0),
-])
+@pytest.mark.parametrize(
+    "theta1, theta2, expected",
+    [
+        (0, 0, 0.2),
+        (5, 5, 0.2),
+        (15, 15, 0.4),
+        (30, 30, 0.6),
+        (38, 38, 0.8),
+        (40, 40, 1.0),
+        (45, 45, 1.0),
+        (48, 48, 1.2),
+        (55, 55, 1.6),
+        (60, 60, 1.8),
+        (62, 62, 2.0),
+        (5, 40, 1.0),
+        (62, 0, 2.0),
+    ],
+)
 def test_force_closure_on_tilted_faces(theta1, theta2, expected):
     # Two faces crossing the closing line (y axis) at y = +-0.02, normals tilted by theta from it:
     # the antipodal angle is theta; S_fc = the smallest mu with arctan(mu) >= max(theta1, theta2).
@@ -96,8 +116,9 @@ def test_force_closure_on_tilted_faces(theta1, theta2, expected):
     model = ObjectModelPoints(np.vstack([p1, p2]), np.vstack([n1, n2]))
     g = grasps(np.eye(3), [0, 0, 0], width=0.08, depth=0.0)
     assert force_closure_coefficient(g, model).tolist() == [expected]
-    assert expected == next((mu for mu in FRICTION_COEFFICIENTS
-                             if np.arctan(mu) >= np.deg2rad(max(theta1, theta2)) - 1e-12), 2.0)
+    assert expected == next(
+        (mu for mu in FRICTION_COEFFICIENTS if np.arctan(mu) >= np.deg2rad(max(theta1, theta2)) - 1e-12), 2.0
+    )
 
 
 def test_no_force_closure_without_two_contacts():
@@ -127,8 +148,7 @@ def test_fingers_through_the_box_collide(box):
 
 def test_free_space_grasp_scores_zero(box):
     s = grasp_scores(grasps(TOP_DOWN_Y, [1.0, 1.0, 1.0], 0.08, 0.02), box)
-    assert (s.collision_free.tolist(), s.s_fc.tolist(), s.s_n.tolist(), s.score.tolist()) == (
-        [True], [2.0], [0], [0.0])
+    assert (s.collision_free.tolist(), s.s_fc.tolist(), s.s_n.tolist(), s.score.tolist()) == ([True], [2.0], [0], [0.0])
 
 
 def test_normal_count_needs_normals_along_the_approach(box):
@@ -137,8 +157,7 @@ def test_normal_count_needs_normals_along_the_approach(box):
     t = np.array([-0.01, 0.0, 0.04])
     horizontal = grasps(frame(X, Y), t, width=0.06, depth=0.02)
     local = box.points - t
-    inside = ((local[:, 0] >= 0) & (local[:, 0] <= 0.02) & (np.abs(local[:, 1]) <= 0.03)
-              & (np.abs(local[:, 2]) <= 0.01))
+    inside = (local[:, 0] >= 0) & (local[:, 0] <= 0.02) & (np.abs(local[:, 1]) <= 0.03) & (np.abs(local[:, 2]) <= 0.01)
     assert inside.sum() > 400
     assert normal_aligned_count(horizontal, box).tolist() == [0]
     assert normal_aligned_count(grasps(TOP_DOWN_Y, TOP, 0.08, 0.02), box).tolist() == [1200]
@@ -150,24 +169,27 @@ FAR = (5.0, 5.0, 5.0)  # keeps each test model non-empty without touching the gr
 L, FW, APPROACH, D = 0.06, 0.01, 0.02, 0.02
 
 
-@pytest.mark.parametrize("point, free", [
-    (None, True),
-    ((0.0, -0.045, 0.0), False),  # left finger
-    ((0.0, 0.045, 0.0), False),  # right finger
-    ((0.0, 0.0, 0.0), True),  # between the fingers: the closing volume is not the gripper
-    ((0.0, -0.04, 0.0), True),  # y = -w/2: strict
-    ((0.0, -(0.04 + FW), 0.0), True),  # y = -(w/2 + fw): strict
-    ((0.0, -0.0499, 0.0), False),
-    ((D, -0.045, 0.0), True),  # x = depth (fingertip): strict
-    ((D - 1e-6, -0.045, 0.0), False),
-    ((0.0, -0.045, 0.01), True),  # z = h/2: strict
-    ((0.0, -0.045, 0.0099), False),
-    ((D - L - 0.005, 0.0, 0.0), False),  # base plate, between the fingers
-    ((D - L - FW - 0.01, 0.049, -0.0099), False),  # approach (shifting) region
-    ((D - L - FW - APPROACH, 0.0, 0.0), True),  # its back end: strict
-    ((D - L - FW - APPROACH + 1e-6, 0.0, 0.0), False),
-    ((D - L - 0.005, 0.05, 0.0), True),  # beyond the base's span w/2 + fw
-])
+@pytest.mark.parametrize(
+    "point, free",
+    [
+        (None, True),
+        ((0.0, -0.045, 0.0), False),  # left finger
+        ((0.0, 0.045, 0.0), False),  # right finger
+        ((0.0, 0.0, 0.0), True),  # between the fingers: the closing volume is not the gripper
+        ((0.0, -0.04, 0.0), True),  # y = -w/2: strict
+        ((0.0, -(0.04 + FW), 0.0), True),  # y = -(w/2 + fw): strict
+        ((0.0, -0.0499, 0.0), False),
+        ((D, -0.045, 0.0), True),  # x = depth (fingertip): strict
+        ((D - 1e-6, -0.045, 0.0), False),
+        ((0.0, -0.045, 0.01), True),  # z = h/2: strict
+        ((0.0, -0.045, 0.0099), False),
+        ((D - L - 0.005, 0.0, 0.0), False),  # base plate, between the fingers
+        ((D - L - FW - 0.01, 0.049, -0.0099), False),  # approach (shifting) region
+        ((D - L - FW - APPROACH, 0.0, 0.0), True),  # its back end: strict
+        ((D - L - FW - APPROACH + 1e-6, 0.0, 0.0), False),
+        ((D - L - 0.005, 0.05, 0.0), True),  # beyond the base's span w/2 + fw
+    ],
+)
 def test_collision_regions_and_strict_bounds(point, free):
     # w = 0.08, h = 0.02: volume = 2*0.02*0.06*0.01 + 0.02*0.10*0.01 + 0.02*0.10*0.02 = 8.4e-5 m^3
     # = 84 voxels of 0.01^3 -> 0.84 points allowed: any single point collides
@@ -192,8 +214,9 @@ def test_collision_uses_voxel_downsampled_points():
     model = ObjectModelPoints(cluster, np.tile(Z, (100, 1)))
     assert len(model.collision_points(0.01)) == 1
     assert collision_free(grasps(np.eye(3), [0, 0, 0], 0.10, D, height=0.10), model).tolist() == [True]
-    assert collision_free(grasps(np.eye(3), [0, 0, 0], 0.10, D, height=0.10), model,
-                          GripperModel(collision_thresh=0.001)).tolist() == [False]
+    assert collision_free(
+        grasps(np.eye(3), [0, 0, 0], 0.10, D, height=0.10), model, GripperModel(collision_thresh=0.001)
+    ).tolist() == [False]
 
 
 def test_mean_over_the_first_ten(box):
@@ -228,7 +251,7 @@ def reference_scores(g: GraspSet, points: np.ndarray, normals: np.ndarray, radiu
         p = (points - t) @ R
         inside = (p[:, 0] >= 0) & (p[:, 0] <= d) & (np.abs(p[:, 1]) <= w / 2) & (np.abs(p[:, 2]) <= h / 2)
         s_n.append(int(np.sum(inside & (np.abs(normals @ R[:, 0]) > np.cos(np.deg2rad(30)) + 1e-12))))
-        on = np.flatnonzero(((p[:, 0] - d) ** 2 + p[:, 2] ** 2 <= radius ** 2) & (np.abs(p[:, 1]) <= w / 2))
+        on = np.flatnonzero(((p[:, 0] - d) ** 2 + p[:, 2] ** 2 <= radius**2) & (np.abs(p[:, 1]) <= w / 2))
         if len(on) == 0 or p[on, 1].max() == p[on, 1].min():
             s_fc.append(2.0)
             continue
@@ -251,9 +274,13 @@ def random_surface_grasps(points: np.ndarray, normals: np.ndarray, n: int, seed:
     closing = np.cross(approach, rng.normal(size=(n, 3)))
     closing /= np.linalg.norm(closing, axis=1, keepdims=True)
     rotations = np.stack([approach, closing, np.cross(approach, closing)], axis=2)
-    return GraspSet.from_poses(rotations, points[idx] + rng.normal(scale=0.005, size=(n, 3)),
-                               rng.uniform(0.01, 0.1, n), rng.choice([0.0, 0.01, 0.02, 0.03, 0.04], n),
-                               heights=rng.uniform(0.01, 0.03, n))
+    return GraspSet.from_poses(
+        rotations,
+        points[idx] + rng.normal(scale=0.005, size=(n, 3)),
+        rng.uniform(0.01, 0.1, n),
+        rng.choice([0.0, 0.01, 0.02, 0.03, 0.04], n),
+        heights=rng.uniform(0.01, 0.03, n),
+    )
 
 
 @pytest.mark.parametrize("category", ["can", "crackers_box"])

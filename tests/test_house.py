@@ -11,7 +11,7 @@ from pcrgn.sim.maps import SEARCH_RADIUS, house_costmap, reach_distance
 from pcrgn.sim.planner import reachable_mask
 from pcrgn.sim.splits import SPLITS, split_seeds
 
-SMOKE_SEEDS = list(range(0, 24)) + [80, 99, 12345, 2**31]
+SMOKE_SEEDS = list(range(24)) + [80, 99, 12345, 2**31]
 
 
 def test_same_seed_same_house_and_different_seed_different_house() -> None:

@@ -18,13 +18,33 @@ def test_tiny_run_counts_rates_and_determinism(world) -> None:
     first = lift_study([0], grasps_per_object=2, objects_per_scene=1, seed=3, n_seeds=8, filters=("none",), world=world)
     records, a = first["records"], first["aggregate"]
     assert set(first) == {"config", "skipped_objects", "records", "aggregate"}
-    assert {"overall", "by_band", "by_band_clear", "by_group", "by_depth", "best_per_filter",
-            "high_score_failures"} <= set(a)
+    assert {
+        "overall",
+        "by_band",
+        "by_band_clear",
+        "by_group",
+        "by_depth",
+        "best_per_filter",
+        "high_score_failures",
+    } <= set(a)
     assert 0 < len(records) <= 3
     assert sum("band" in r["roles"] for r in records) <= 2
     for r in records:
-        assert {"category", "score", "s_fc", "s_n", "depth", "width", "approach_from_vertical_deg",
-                "clear_of_plane", "reach_refused", "lifted", "right_object", "rise", "reason"} <= set(r)
+        assert {
+            "category",
+            "score",
+            "s_fc",
+            "s_n",
+            "depth",
+            "width",
+            "approach_from_vertical_deg",
+            "clear_of_plane",
+            "reach_refused",
+            "lifted",
+            "right_object",
+            "rise",
+            "reason",
+        } <= set(r)
         assert 0.0 <= r["score"] <= 50.0 and 0.0 <= r["approach_from_vertical_deg"] <= 180.0
     overall = a["overall"]
     assert overall["n"] + overall["refused"] == len(records)

@@ -1,4 +1,5 @@
 """Tests for pcrgn.perception.object_map and the Perception pipeline on a simulated frame."""
+
 from __future__ import annotations
 
 import numpy as np

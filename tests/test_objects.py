@@ -1,4 +1,5 @@
 """Tests for the procedural convex-part object models (pcrgn.sim.assets)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,12 +20,26 @@ from pcrgn.sim.assets.shapes import mesh_area, signed_distances
 SEEDS = (0, 1, 7)
 CASES = [(c, s) for c in CATEGORIES for s in SEEDS]
 REAL_MASS = {  # kg, real-world ranges (YCB-like)
-    "crackers_box": (0.36, 0.46), "sugar_box": (0.45, 0.57), "can": (0.31, 0.39),
-    "mustard_bottle": (0.54, 0.67), "spam_tin": (0.33, 0.41), "banana": (0.05, 0.08),
-    "bowl": (0.13, 0.17), "mug": (0.1, 0.14), "drill": (0.8, 1.0), "scissors": (0.07, 0.1),
-    "strawberry": (0.012, 0.03), "apple": (0.07, 0.2), "lemon": (0.03, 0.1),
-    "peach": (0.03, 0.15), "pear": (0.05, 0.18), "orange": (0.05, 0.2), "plum": (0.02, 0.04),
-    "screwdriver": (0.08, 0.12), "ball": (0.05, 0.07), "toy": (0.08, 0.12),
+    "crackers_box": (0.36, 0.46),
+    "sugar_box": (0.45, 0.57),
+    "can": (0.31, 0.39),
+    "mustard_bottle": (0.54, 0.67),
+    "spam_tin": (0.33, 0.41),
+    "banana": (0.05, 0.08),
+    "bowl": (0.13, 0.17),
+    "mug": (0.1, 0.14),
+    "drill": (0.8, 1.0),
+    "scissors": (0.07, 0.1),
+    "strawberry": (0.012, 0.03),
+    "apple": (0.07, 0.2),
+    "lemon": (0.03, 0.1),
+    "peach": (0.03, 0.15),
+    "pear": (0.05, 0.18),
+    "orange": (0.05, 0.2),
+    "plum": (0.02, 0.04),
+    "screwdriver": (0.08, 0.12),
+    "ball": (0.05, 0.07),
+    "toy": (0.08, 0.12),
 }
 _MODELS: dict[tuple[str, int], ObjectModel] = {}
 
@@ -149,9 +164,7 @@ def test_concave_cavity(category: str, seed: int) -> None:
     probes = np.array([[0.0, 0.0, floor + 0.002], [0.0, 0.0, 0.5 * (floor + m.extents[2] / 2)]])
     assert outside_all(m, probes).all()
     if category == "mug":  # the hole between handle and wall
-        handle = np.vstack([p.vertices for p, n in zip(m.parts, m.part_names)
-                            if n.startswith("handle")])
-        wall_x = max(p.vertices[:, 0].max() for p, n in zip(m.parts, m.part_names)
-                     if n.startswith("wall"))
+        handle = np.vstack([p.vertices for p, n in zip(m.parts, m.part_names) if n.startswith("handle")])
+        wall_x = max(p.vertices[:, 0].max() for p, n in zip(m.parts, m.part_names) if n.startswith("wall"))
         hole = [[0.5 * (wall_x + handle[:, 0].max() - 0.008), 0.0, handle[:, 2].mean()]]
         assert outside_all(m, np.array(hole)).all()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -34,7 +35,7 @@ def two_rooms(door_open: bool) -> CostMap:
 
 
 def assert_collision_free(costmap: CostMap, path: np.ndarray) -> None:
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         n = int(np.ceil(np.linalg.norm(b - a) / (costmap.resolution / 8))) + 1
         for t in np.linspace(0.0, 1.0, n):
             assert costmap.is_free(a + t * (b - a)), f"segment {a} -> {b} hits an obstacle at t = {t:.3f}"
@@ -90,12 +91,21 @@ def test_around_a_wall_is_near_the_analytic_shortest_path() -> None:
         (wall_map(), (2.0, 2.0), (5.0, 2.0), r"goal \(5\.000, 2\.000\) is in an obstacle \(inflated cost map\)"),
         (wall_map(), (5.1, 2.0), (2.0, 2.0), r"start \(5\.100, 2\.000\) is not free"),
         (wall_map(), (-1.0, 2.0), (2.0, 2.0), r"start \(-1\.000, 2\.000\) is not free \(outside the map\)"),
-        (two_rooms(False), (2.0, 2.5), (8.0, 2.5), r"no collision-free path from \(2\.000, 2\.500\) to \(8\.000, 2\.500\)"),
+        (
+            two_rooms(False),
+            (2.0, 2.5),
+            (8.0, 2.5),
+            r"no collision-free path from \(2\.000, 2\.500\) to \(8\.000, 2\.500\)",
+        ),
         (
             build_costmap(
                 (0, 0, 8, 8),
-                [Footprint((6.0, 5.0), (2.1, 0.1)), Footprint((6.0, 7.0), (2.1, 0.1)),
-                 Footprint((5.0, 6.0), (0.1, 2.1)), Footprint((7.0, 6.0), (0.1, 2.1))],
+                [
+                    Footprint((6.0, 5.0), (2.1, 0.1)),
+                    Footprint((6.0, 7.0), (2.1, 0.1)),
+                    Footprint((5.0, 6.0), (0.1, 2.1)),
+                    Footprint((7.0, 6.0), (0.1, 2.1)),
+                ],
                 robot_radius=RADIUS,
             ),
             (1.0, 1.0),
@@ -166,7 +176,7 @@ def test_segment_clipping_a_cell_corner_is_not_a_shortcut() -> None:
     start, goal = (0.03, 0.475), (0.475, 0.03)
     path = plan_path(cm, start, goal)
     assert len(path) > 2 and path_length(path) > math.dist(start, goal)
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         for t in np.linspace(0.0, 1.0, 2001):
             assert cm.is_free(a + t * (b - a))
     assert not all(cm.is_free(np.array(start) + t * (np.array(goal) - start)) for t in np.linspace(0, 1, 2001))

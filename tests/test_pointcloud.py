@@ -1,4 +1,5 @@
 """Tests for pcrgn.geometry.pointcloud."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -9,8 +10,7 @@ from pcrgn.geometry.pointcloud import voxel_downsample
 
 def test_known_voxels_means_and_order():
     # voxel 0.01, grid anchored at min - 0.005 (Open3D): x in [-0.005, 0.005) -> 0, [0.005, 0.015) -> 1
-    points = np.array([[0.006, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.02, 0.0], [0.002, 0.0, 0.0],
-                       [0.012, 0.0, 0.0]])
+    points = np.array([[0.006, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.02, 0.0], [0.002, 0.0, 0.0], [0.012, 0.0, 0.0]])
     normals = np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0], [0, 0, 1.0]])
     before = points.copy(), normals.copy()
     down, down_normals = voxel_downsample(points, 0.01, normals)

@@ -54,7 +54,9 @@ def test_time_fraction_clamps() -> None:
     assert time_fraction(900.0, 600.0) == 0.0
 
 
-@pytest.mark.parametrize(("kwargs", "message"), [({"name": "lenient"}, "known: mrgnc, physical"), ({"time_budget": 800.0}, "kill_time")])
+@pytest.mark.parametrize(
+    ("kwargs", "message"), [({"name": "lenient"}, "known: mrgnc, physical"), ({"time_budget": 800.0}, "kill_time")]
+)
 def test_bad_rules_are_refused(kwargs, message) -> None:
     with pytest.raises(ValueError, match=message):
         Rules(**kwargs)

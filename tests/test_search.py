@@ -65,8 +65,12 @@ def box_map() -> CostMap:
 
 def ring_map() -> CostMap:
     """8 x 6 m with a closed 2 x 2 m walled square around (4, 3)."""
-    walls = [Footprint((4.0, 2.0), (2.1, 0.1)), Footprint((4.0, 4.0), (2.1, 0.1)),
-             Footprint((3.0, 3.0), (0.1, 2.1)), Footprint((5.0, 3.0), (0.1, 2.1))]
+    walls = [
+        Footprint((4.0, 2.0), (2.1, 0.1)),
+        Footprint((4.0, 4.0), (2.1, 0.1)),
+        Footprint((3.0, 3.0), (0.1, 2.1)),
+        Footprint((5.0, 3.0), (0.1, 2.1)),
+    ]
     return build_costmap((0, 0, 8, 6), walls)
 
 
@@ -86,6 +90,7 @@ def brute_clearance(cm: CostMap) -> np.ndarray:
 
 
 # --- priors ------------------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def shipped() -> dict:
@@ -127,13 +132,21 @@ def test_laplace_smoothing_on_one_scene() -> None:
 
 # --- related objects -----------------------------------------------------------------------------
 
+
 def test_related_objects_take_map_clouds_and_keep_visited() -> None:
     priors = {"support": {"apple": {"table": 0.7, "sofa": 0.3}}}
-    fmap = FakeMap([Observed(3, "table", top((2, 2), (1, 1))), Observed(5, "table", top((5, 2), (1, 1))),
-                    Observed(8, "chair", top((1, 1), (0.4, 0.4)))])
+    fmap = FakeMap(
+        [
+            Observed(3, "table", top((2, 2), (1, 1))),
+            Observed(5, "table", top((5, 2), (1, 1))),
+            Observed(8, "chair", top((1, 1), (0.4, 0.4))),
+        ]
+    )
     related = related_objects("apple", priors, fmap)
     assert [(r.key, r.category, r.priority, r.delta, r.visited) for r in related] == [
-        (3, "table", 0.7, DELTA["table"], False), (5, "table", 0.7, DELTA["table"], False)]
+        (3, "table", 0.7, DELTA["table"], False),
+        (5, "table", 0.7, DELTA["table"], False),
+    ]
     related[1].visited = True
     again = related_objects("apple", priors, fmap, related)
     assert [r.visited for r in again] == [False, True]
@@ -167,6 +180,7 @@ def test_next_related(related, expected) -> None:
 
 # --- CalculatePose -------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize(
     "target,delta",
     [((4.0, 3.0), 0.6), ((4.0, 3.0), 0.7), ((3.3, 3.5), 0.5), ((0.2, 0.2), 0.5), ((6.5, 1.5), 0.6)],
@@ -195,10 +209,10 @@ def test_calculate_pose_none_when_the_target_region_is_unreachable() -> None:
 
 # --- exploration ---------------------------------------------------------------------------------
 
+
 def two_rooms() -> CostMap:
     """10 x 5 m, a wall at x = 5 with a doorway at y in [2, 3.2], a box in the right room."""
-    walls = [Footprint((5.0, 1.0), (0.1, 2.0)), Footprint((5.0, 4.1), (0.1, 1.8)),
-             Footprint((7.5, 2.5), (1.0, 1.0))]
+    walls = [Footprint((5.0, 1.0), (0.1, 2.0)), Footprint((5.0, 4.1), (0.1, 1.8)), Footprint((7.5, 2.5), (1.0, 1.0))]
     return build_costmap((0, 0, 10, 5), walls)
 
 
@@ -220,7 +234,9 @@ def test_exploration_waypoints_cover_the_room_in_a_greedy_tour(spacing) -> None:
     rows, cols = np.nonzero(reach)
     xs, ys = cm.cell_to_world(rows, cols)
     inside = (xs >= room[0]) & (xs <= room[2])
-    gaps = np.min(np.hypot(xs[inside, None] - np.array(stops)[None, :, 0], ys[inside, None] - np.array(stops)[None, :, 1]), axis=1)
+    gaps = np.min(
+        np.hypot(xs[inside, None] - np.array(stops)[None, :, 0], ys[inside, None] - np.array(stops)[None, :, 1]), axis=1
+    )
     assert gaps.max() <= 1.5 * spacing
 
 
@@ -229,6 +245,7 @@ def test_exploration_of_a_closed_room_is_empty() -> None:
 
 
 # --- approach ------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("point", [(4.0, 3.0, 0.75), (4.5, 3.2, 0.9), (6.0, 5.0, 0.4)])
 def test_approach_pose_is_within_radius_and_shortest(point) -> None:

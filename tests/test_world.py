@@ -19,7 +19,14 @@ from tests.conftest import SMALL_CAMERA
 
 def snapshot(world: World) -> tuple:
     """What a refused request must leave unchanged."""
-    return (world.base, world.head, world.clock.now, world.hand_pose().tobytes(), world.scene.data.qpos.tobytes(), world.held)
+    return (
+        world.base,
+        world.head,
+        world.clock.now,
+        world.hand_pose().tobytes(),
+        world.scene.data.qpos.tobytes(),
+        world.held,
+    )
 
 
 def test_reset_is_deterministic_and_frames_are_identical(world: World) -> None:
@@ -67,7 +74,7 @@ def test_frame_shapes_dtypes_and_pose(world: World, camera: str) -> None:
     assert frame.intrinsics == SMALL_CAMERA
     assert np.allclose(frame.pose[:3, :3] @ frame.pose[:3, :3].T, np.eye(3), atol=1e-6)
     assert not np.isnan(frame.depth).any() and (frame.depth[np.isfinite(frame.depth)] > 0).all()
-    for instance, (category, name) in frame.instances.items():
+    for instance, (_category, name) in frame.instances.items():
         assert world.house.instances[instance - 1].name == name
     assert frame.time == pytest.approx(world.config.times.capture)
 
@@ -102,7 +109,9 @@ def test_depth_back_projects_onto_the_walls_it_sees(world: World) -> None:
         points = transform_points(frame.pose, backproject(frame.depth, frame.intrinsics, mask))
         (cx, cy), (sx, sy) = wall.center, wall.size
         inside = (np.abs(points[:, 0] - cx) <= sx / 2 + 0.01) & (np.abs(points[:, 1] - cy) <= sy / 2 + 0.01)
-        on_face = np.minimum(np.abs(np.abs(points[:, 0] - cx) - sx / 2), np.abs(np.abs(points[:, 1] - cy) - sy / 2)) < 0.01
+        on_face = (
+            np.minimum(np.abs(np.abs(points[:, 0] - cx) - sx / 2), np.abs(np.abs(points[:, 1] - cy) - sy / 2)) < 0.01
+        )
         assert (inside & on_face).mean() > 0.98
         checked += 1
     assert checked >= 1
@@ -168,7 +177,13 @@ def test_look_turns_the_head_camera(world: World) -> None:
     turned = world.sensors("head").pose
     assert seconds == pytest.approx(1.0 / world.config.times.head_rate, abs=0.3)
     cos = np.dot(straight[:3, 2], turned[:3, 2]) / (np.linalg.norm(straight[:3, 2]) * np.linalg.norm(turned[:3, 2]))
-    horizontal = np.arccos(np.clip(np.dot(straight[:2, 2] / np.linalg.norm(straight[:2, 2]), turned[:2, 2] / np.linalg.norm(turned[:2, 2])), -1, 1))
+    horizontal = np.arccos(
+        np.clip(
+            np.dot(straight[:2, 2] / np.linalg.norm(straight[:2, 2]), turned[:2, 2] / np.linalg.norm(turned[:2, 2])),
+            -1,
+            1,
+        )
+    )
     assert horizontal == pytest.approx(1.0, abs=1e-3) and cos < 1.0
 
 
@@ -201,7 +216,9 @@ def test_a_top_down_grasp_lifts_a_box_and_placement_puts_it_on_a_table() -> None
     assert outcome.lifted and outcome.object_index == index, outcome
     assert world.object_position(index)[2] - start[2] > 0.1
     # Carry it to a table in another room, and put it down there.
-    other = next(p for p in world.house.furniture if p.category == "table" and p.room != world.house.objects[index].room)
+    other = next(
+        p for p in world.house.furniture if p.category == "table" and p.room != world.house.objects[index].room
+    )
     goal = nearest_reachable(world.cost_map(), world._reachable, other.position, 1.2)
     world.move_to(goal[0], goal[1], 0.0)
     carried = world.object_position(index)
@@ -217,9 +234,12 @@ def test_a_top_down_grasp_lifts_a_box_and_placement_puts_it_on_a_table() -> None
 
 def test_a_grasp_out_of_reach_is_refused_and_changes_nothing(world: World) -> None:
     world.reset(0, 0)
-    far = max(range(len(world.house.objects)), key=lambda i: np.linalg.norm(world.object_position(i)[:2] - np.array(world.base[:2])))
+    far = max(
+        range(len(world.house.objects)),
+        key=lambda i: np.linalg.norm(world.object_position(i)[:2] - np.array(world.base[:2])),
+    )
     before = snapshot(world)
-    with pytest.raises(ReachError, match="pre-grasp|grasp|lift"):
+    with pytest.raises(ReachError, match=r"pre-grasp|grasp|lift"):
         world.execute_grasp(_top_down_grasp(world, far))
     assert snapshot(world) == before
 
@@ -232,7 +252,6 @@ def test_grasp_in_free_space_lifts_nothing(world: World) -> None:
     outcome = world.execute_grasp(grasp)
     assert not outcome.lifted and "nothing" in outcome.reason
     assert world.held is None and world.clock.now > 0
-
 
 
 @pytest.mark.parametrize("seed", [1, 5, 17, 42, 80, 99])

@@ -90,7 +90,9 @@ class BaselineAgent(Agent):
             except UnreachableGoal:
                 continue
 
-    def _look_around(self, pans: tuple[float, ...], tilt: float = TILT) -> tuple[np.ndarray | None, list[tuple[str, np.ndarray]]]:
+    def _look_around(
+        self, pans: tuple[float, ...], tilt: float = TILT
+    ) -> tuple[np.ndarray | None, list[tuple[str, np.ndarray]]]:
         """Pan the head; return the target's cloud (largest view) and the furniture clouds seen."""
         target, furniture = None, {}
         if not self.client.segmentation_allowed:
@@ -148,7 +150,9 @@ class BaselineAgent(Agent):
         except ReachError:
             return np.zeros((0, 3))
         frame = self.client.sensors("hand", segmentation=True)
-        clouds = [masked_cloud(frame, d.mask) for d in self.segmenter.detect(frame) if d.category == self.task.target_category]
+        clouds = [
+            masked_cloud(frame, d.mask) for d in self.segmenter.detect(frame) if d.category == self.task.target_category
+        ]
         return max(clouds, key=len) if clouds else np.zeros((0, 3))
 
 

@@ -44,7 +44,12 @@ class OracleAgent(Agent):
         accept = near_point(costmap, target, client.rules.search_radius - MARGIN)
         goal = closest_pose(costmap, (x, y), accept)
         if client.rules.physical:  # closer, for the arm, where the floor allows
-            goal = closest_pose(costmap, (x, y), accept & near_point(costmap, np.array([*target[:2], 0.0]), PHYSICAL_REACH)) or goal
+            goal = (
+                closest_pose(
+                    costmap, (x, y), accept & near_point(costmap, np.array([*target[:2], 0.0]), PHYSICAL_REACH)
+                )
+                or goal
+            )
         if goal is None:
             return
         client.move_to(goal[0], goal[1], facing(goal, target))
@@ -80,5 +85,9 @@ class OracleAgent(Agent):
         if goal is None:
             return
         nearest_table = min(tables, key=lambda r: np.hypot((r[0] + r[2]) / 2 - goal[0], (r[1] + r[3]) / 2 - goal[1]))
-        client.move_to(goal[0], goal[1], facing(goal, ((nearest_table[0] + nearest_table[2]) / 2, (nearest_table[1] + nearest_table[3]) / 2)))
+        client.move_to(
+            goal[0],
+            goal[1],
+            facing(goal, ((nearest_table[0] + nearest_table[2]) / 2, (nearest_table[1] + nearest_table[3]) / 2)),
+        )
         client.request_place()

@@ -70,8 +70,13 @@ class PcrgnAgent(Agent):
 
     name = "pcrgn"
 
-    def __init__(self, segmenter: Segmenter | None = None, detector: GraspDetector | None = None,
-                 cluster: bool = True, seed: int = 0):
+    def __init__(
+        self,
+        segmenter: Segmenter | None = None,
+        detector: GraspDetector | None = None,
+        cluster: bool = True,
+        seed: int = 0,
+    ):
         self.segmenter = segmenter or GroundTruthSegmenter()
         self.detector = detector or AntipodalDetector()
         self.cluster = cluster
@@ -114,8 +119,10 @@ class PcrgnAgent(Agent):
                 self.client.move_to(goal.x, goal.y, goal.yaw)
             except UnreachableGoal:
                 continue
-            self.look_around(ROOM_PANS if goal.reason == "explore" else FURNITURE_PANS,
-                             ROOM_TILT if goal.reason == "explore" else FURNITURE_TILT)
+            self.look_around(
+                ROOM_PANS if goal.reason == "explore" else FURNITURE_PANS,
+                ROOM_TILT if goal.reason == "explore" else FURNITURE_TILT,
+            )
         return self._target(room)
 
     def grasp(self, target: ObservedObject) -> float:
@@ -124,8 +131,12 @@ class PcrgnAgent(Agent):
         target = self._target(self.rooms[self.task.target_room]) or target
         support = float(np.percentile(target.points[:, 2], 1))
         if views.points:
-            request = GraspRequest(np.concatenate(views.points), np.concatenate(views.scene),
-                                   support_height=support, normals=np.concatenate(views.normals))
+            request = GraspRequest(
+                np.concatenate(views.points),
+                np.concatenate(views.scene),
+                support_height=support,
+                normals=np.concatenate(views.normals),
+            )
         else:  # no close view was within reach: the head camera's fused cloud
             request = GraspRequest(target.points, np.zeros((0, 3)), support_height=support)
         grasps, scores = self.detector.detect(request, self.rng)
@@ -165,7 +176,9 @@ class PcrgnAgent(Agent):
 
     def _observe(self, camera: str) -> tuple[Frame, list[Detection]]:
         """Capture a frame, segment it once, and fuse what it shows into the object map."""
-        frame = self.client.sensors(camera, segmentation=self.segmenter.needs_ground_truth and self.client.segmentation_allowed)
+        frame = self.client.sensors(
+            camera, segmentation=self.segmenter.needs_ground_truth and self.client.segmentation_allowed
+        )
         if self.segmenter.needs_ground_truth and frame.segmentation is None:
             return frame, []
         detections = self.segmenter.detect(frame)
@@ -174,10 +187,12 @@ class PcrgnAgent(Agent):
 
     def _target(self, room) -> ObservedObject | None:
         """The largest target-category object seen inside the target room."""
-        candidates = [o for o in self.perception.map.objects(self.task.target_category) if self._inside(o.centroid, room)]
+        candidates = [
+            o for o in self.perception.map.objects(self.task.target_category) if self._inside(o.centroid, room)
+        ]
         return max(candidates, key=lambda o: len(o.points)) if candidates else None
 
-    def _hand_views(self, target: ObservedObject) -> "HandViews":
+    def _hand_views(self, target: ObservedObject) -> HandViews:
         """Look at the target with the hand camera from several sides (the far one included,
         reaching over it). Each view gives the target's cloud with normals oriented to that
         camera, and the points around it that are not the target (for the collision check)."""
@@ -194,7 +209,9 @@ class PcrgnAgent(Agent):
             closing = np.cross(approach, [0.0, 0.0, 1.0])
             closing /= np.linalg.norm(closing)
             try:
-                self.client.move_hand(make_pose(np.stack([approach, closing, np.cross(approach, closing)], axis=1), eye))
+                self.client.move_hand(
+                    make_pose(np.stack([approach, closing, np.cross(approach, closing)], axis=1), eye)
+                )
             except ReachError:
                 continue
             frame, detections = self._observe("hand")

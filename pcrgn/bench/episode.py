@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import functools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -35,7 +35,13 @@ from pcrgn.sim.planner import UnreachableGoal, path_distances, path_length, plan
 from pcrgn.sim.robot import ReachError
 from pcrgn.sim.world import Move, PlacementError, World
 
-START_NAV, START_GSP, START_NAV_GOAL, FINISHED, FAILED = "START_NAV", "START_GSP", "START_NAV_GOAL", "FINISHED", "FAILED"
+START_NAV, START_GSP, START_NAV_GOAL, FINISHED, FAILED = (
+    "START_NAV",
+    "START_GSP",
+    "START_NAV_GOAL",
+    "FINISHED",
+    "FAILED",
+)
 GRASP_FRAMES = ("world", "head", "hand")
 
 
@@ -44,7 +50,7 @@ def _request(method: Callable) -> Callable:
     finished or overdue episode refuses it, and the agent's clock restarts when it returns."""
 
     @functools.wraps(method)
-    def request(self: "Episode", *args, **kwargs):
+    def request(self: Episode, *args, **kwargs):
         self._begin(method.__name__)
         try:
             return method(self, *args, **kwargs)
@@ -237,7 +243,10 @@ class Episode:
         distance = min(d for d, _ in distances)
         self.log.place_distance = distance
         if distance >= self.rules.place_radius:
-            self.fail(f"placement requested {distance:.2f} m from the nearest {self.task.goal_room} table (needs < {self.rules.place_radius} m)")
+            self.fail(
+                f"placement requested {distance:.2f} m from the nearest {self.task.goal_room} table "
+                f"(needs < {self.rules.place_radius} m)"
+            )
             return False
         try:
             self.world.place(None if self.rules.physical else self.target_index, room=self.task.goal_room)
@@ -258,7 +267,9 @@ class Episode:
         xs, ys = costmap.cell_to_world(rows, cols)
         arrived = np.hypot(np.hypot(xs - target[0], ys - target[1]), target[2]) < self.rules.search_radius
         if not arrived.any():
-            raise UnreachableGoal(f"episode {self.task}: no reachable pose within {self.rules.search_radius} m of the target")
+            raise UnreachableGoal(
+                f"episode {self.task}: no reachable pose within {self.rules.search_radius} m of the target"
+            )
         best = int(np.argmin(np.where(arrived, distances[rows, cols], np.inf)))
         return path_length(plan_path(costmap, self.start, (xs[best], ys[best])))
 

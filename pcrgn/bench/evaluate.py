@@ -6,8 +6,8 @@ are saved after each episode; a rerun with the same --out skips what is already 
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Callable, Iterable
 
 from rich.progress import (
     BarColumn,
@@ -57,16 +57,28 @@ def _on_ray(config: EvalConfig, pending: list[tuple[int, int]], workers: int, ad
         ray.shutdown()
 
 
-def evaluate(config: EvalConfig, pairs: list[tuple[int, int]], out: Path, workers: int = 1,
-             address: str | None = None, on_episode: Callable[[dict], None] | None = None) -> dict:
+def evaluate(
+    config: EvalConfig,
+    pairs: list[tuple[int, int]],
+    out: Path,
+    workers: int = 1,
+    address: str | None = None,
+    on_episode: Callable[[dict], None] | None = None,
+) -> dict:
     """Run the (scene seed, episode seed) pairs not yet in `out`; returns the final results."""
     header = config.header()
     episodes = results.load(out, header)
     done = {(e["scene_seed"], e["episode_seed"]) for e in episodes}
     pending = [pair for pair in dict.fromkeys(pairs) if pair not in done]
     stream = _serial(config, pending) if workers <= 1 and not address else _on_ray(config, pending, workers, address)
-    columns = (TextColumn(f"{config.agent} {config.track}"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("mean {task.fields[mean]:.1f}"), TimeElapsedColumn(), TimeRemainingColumn())
+    columns = (
+        TextColumn(f"{config.agent} {config.track}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("mean {task.fields[mean]:.1f}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )
     with Progress(*columns) as progress:
         bar = progress.add_task("episodes", total=len(pending), mean=results.aggregate(episodes)["mean"])
         for episode in stream:

@@ -42,16 +42,29 @@ STAND_OFF = (0.6, 0.8)
 """The base stops this far (2-D, m) from the object."""
 TIP_TOL = 0.003
 """`tip_widest`: how much wider (m) the object may be behind the tip line than on it."""
-GROUPS = {"box": ("crackers_box", "sugar_box", "spam_tin"), "bottle/can": ("can", "mustard_bottle"),
-          "bowl/mug": ("bowl", "mug"), "round": ("strawberry", "apple", "lemon", "peach", "pear", "orange", "plum", "ball"),
-          "elongated": ("banana", "scissors", "screwdriver"), "tool": ("drill", "toy")}
+GROUPS = {
+    "box": ("crackers_box", "sugar_box", "spam_tin"),
+    "bottle/can": ("can", "mustard_bottle"),
+    "bowl/mug": ("bowl", "mug"),
+    "round": ("strawberry", "apple", "lemon", "peach", "pear", "orange", "plum", "ball"),
+    "elongated": ("banana", "scissors", "screwdriver"),
+    "tool": ("drill", "toy"),
+}
 INSIDE = 0.015
 """`fc_inside`: the contacts are re-tested this far (m) behind the fingertips, inside the fingers."""
 INSIDE_MU = 1.0
 HAND_CORNERS = 24
 """gripper_points' fingers and base plate (the physical hand's colliding parts; the wrist is not)."""
-FILTERS = ("none", "clear", "depth>=0.03", "tip_widest", "fc_inside", "clear+depth>=0.03", "clear+tip_widest",
-           "clear+fc_inside")
+FILTERS = (
+    "none",
+    "clear",
+    "depth>=0.03",
+    "tip_widest",
+    "fc_inside",
+    "clear+depth>=0.03",
+    "clear+tip_widest",
+    "clear+fc_inside",
+)
 
 
 def band_of(score: float) -> str:
@@ -98,8 +111,9 @@ def _stand(world: World, target: np.ndarray, scene_seed: int) -> tuple[float, fl
     world.reset(scene_seed, 0)
     costmap, ground = world.cost_map(), np.array([*target[:2], 0.0])
     ring = near_point(costmap, ground, STAND_OFF[1]) & ~near_point(costmap, ground, STAND_OFF[0])
-    goal = (closest_pose(costmap, world.base[:2], ring)
-            or closest_pose(costmap, world.base[:2], near_point(costmap, ground, STAND_OFF[1])))
+    goal = closest_pose(costmap, world.base[:2], ring) or closest_pose(
+        costmap, world.base[:2], near_point(costmap, ground, STAND_OFF[1])
+    )
     if goal is None:
         return None
     yaw = facing(goal, target)
@@ -107,8 +121,15 @@ def _stand(world: World, target: np.ndarray, scene_seed: int) -> tuple[float, fl
     return goal[0], goal[1], yaw
 
 
-def _study_object(world: World, scene_seed: int, index: int, grasps_per_object: int, n_seeds: int,
-                  filters: tuple[str, ...], rng: np.random.Generator) -> list[dict]:
+def _study_object(
+    world: World,
+    scene_seed: int,
+    index: int,
+    grasps_per_object: int,
+    n_seeds: int,
+    filters: tuple[str, ...],
+    rng: np.random.Generator,
+) -> list[dict]:
     """Sample, score, pick and execute grasps on object `index`; one record per attempt."""
     world.reset(scene_seed, 0)
     position, rotation = world.scene.object_pose(index)
@@ -132,8 +153,12 @@ def _study_object(world: World, scene_seed: int, index: int, grasps_per_object: 
     roles = {k: ["band"] for k in _picks(terms.score, clear, grasps_per_object, rng)}
     order = np.argsort(-terms.score, kind="stable")
     tip = functools.cache(lambda k: tip_widest(candidates, k, points, tree))
-    tests = {"clear": lambda k: clear[k], "depth>=0.03": lambda k: candidates.depths[k] >= 0.03 - 1e-9,
-             "tip_widest": tip, "fc_inside": lambda k: s_fc_inside[k] <= INSIDE_MU}
+    tests = {
+        "clear": lambda k: clear[k],
+        "depth>=0.03": lambda k: candidates.depths[k] >= 0.03 - 1e-9,
+        "tip_widest": tip,
+        "fc_inside": lambda k: s_fc_inside[k] <= INSIDE_MU,
+    }
     for name in filters:
         parts = [] if name == "none" else name.split("+")
         passing = (int(k) for k in order if terms.score[k] > 0 and reach[k] and all(tests[p](k) for p in parts))
@@ -144,20 +169,37 @@ def _study_object(world: World, scene_seed: int, index: int, grasps_per_object: 
     for k in sorted(roles):
         _stand(world, position, scene_seed)
         grasp = candidates[k]
-        record = {"scene": scene_seed, "object": index, "category": model.category, "group": group_of(model.category),
-                  "mass": round(model.mass, 4), "roles": roles[k], "score": float(terms.score[k]),
-                  "s_fc": float(terms.s_fc[k]), "s_n": float(terms.s_n[k]), "collision_free": bool(terms.collision_free[k]),
-                  "depth": round(float(grasp.depths[0]), 4), "width": float(grasp.widths[0]),
-                  "approach_from_vertical_deg": float(np.degrees(np.arccos(np.clip(-grasp.rotations[0, 2, 0], -1, 1)))),
-                  "clear_of_plane": bool(clear[k]),
-                  "hand_clear_of_plane": bool(gripper_points(grasp)[0, :HAND_CORNERS, 2].min() > support + 0.002),
-                  "tip_widest": tip(k), "s_fc_inside": float(s_fc_inside[k]),
-                  "reachable": bool(reach[k])}
+        record = {
+            "scene": scene_seed,
+            "object": index,
+            "category": model.category,
+            "group": group_of(model.category),
+            "mass": round(model.mass, 4),
+            "roles": roles[k],
+            "score": float(terms.score[k]),
+            "s_fc": float(terms.s_fc[k]),
+            "s_n": float(terms.s_n[k]),
+            "collision_free": bool(terms.collision_free[k]),
+            "depth": round(float(grasp.depths[0]), 4),
+            "width": float(grasp.widths[0]),
+            "approach_from_vertical_deg": float(np.degrees(np.arccos(np.clip(-grasp.rotations[0, 2, 0], -1, 1)))),
+            "clear_of_plane": bool(clear[k]),
+            "hand_clear_of_plane": bool(gripper_points(grasp)[0, :HAND_CORNERS, 2].min() > support + 0.002),
+            "tip_widest": tip(k),
+            "s_fc_inside": float(s_fc_inside[k]),
+            "reachable": bool(reach[k]),
+        }
         start = time.perf_counter()
         try:
             outcome = world.execute_grasp(grasp)
             right = outcome.lifted and outcome.object_index == index
-            record.update(reach_refused=False, lifted=outcome.lifted, right_object=right, rise=float(outcome.rise), reason=outcome.reason)
+            record.update(
+                reach_refused=False,
+                lifted=outcome.lifted,
+                right_object=right,
+                rise=float(outcome.rise),
+                reason=outcome.reason,
+            )
         except ReachError as error:
             record.update(reach_refused=True, lifted=False, right_object=False, rise=0.0, reason=str(error))
         record["seconds"] = time.perf_counter() - start
@@ -181,8 +223,12 @@ def failure_cause(r: dict) -> str:
 def _rate(records: list[dict]) -> dict:
     done = [r for r in records if not r["reach_refused"]]
     lifted = sum(r["right_object"] for r in done)
-    return {"n": len(done), "lifted": lifted, "rate": lifted / len(done) if done else None,
-            "refused": len(records) - len(done)}
+    return {
+        "n": len(done),
+        "lifted": lifted,
+        "rate": lifted / len(done) if done else None,
+        "refused": len(records) - len(done),
+    }
 
 
 def _by(records: list[dict], key) -> dict:
@@ -200,23 +246,36 @@ def aggregate(records: list[dict], filters: tuple[str, ...] = FILTERS) -> dict:
     """Success rates (lifted the right object; reach-refused attempts counted apart)."""
     failed = [r for r in records if not r["reach_refused"] and not r["right_object"] and r["score"] >= HIGH_SCORE]
     best = {name: [r for r in records if f"best:{name}" in r["roles"]] for name in filters}
-    best = {name: {**_rate(rs), "mean_score": float(np.mean([r["score"] for r in rs])) if rs else None}
-            for name, rs in best.items()}
-    return {"overall": _rate(records),
-            "by_band": _by(records, lambda r: band_of(r["score"])),
-            "by_band_clear": _by(records, lambda r: _split(r, r["clear_of_plane"], "clear", "hits plane")),
-            "by_band_hand_clear": _by(records, lambda r: _split(r, r["hand_clear_of_plane"], "hand clear", "hand hits plane")),
-            "by_group": _by(records, lambda r: r["group"]),
-            "by_depth": _by(records, lambda r: r["depth"]),
-            "by_band_tip_widest": _by(records, lambda r: _split(r, r["tip_widest"], "tip widest", "wider behind")),
-            "by_band_fc_inside": _by(records, lambda r: _split(r, r["s_fc_inside"] <= INSIDE_MU, "fc inside", "tip only")),
-            "best_per_filter": best,
-            "high_score_failures": {"n": len(failed), "causes": dict(sorted(Counter(map(failure_cause, failed)).items()))}}
+    best = {
+        name: {**_rate(rs), "mean_score": float(np.mean([r["score"] for r in rs])) if rs else None}
+        for name, rs in best.items()
+    }
+    return {
+        "overall": _rate(records),
+        "by_band": _by(records, lambda r: band_of(r["score"])),
+        "by_band_clear": _by(records, lambda r: _split(r, r["clear_of_plane"], "clear", "hits plane")),
+        "by_band_hand_clear": _by(
+            records, lambda r: _split(r, r["hand_clear_of_plane"], "hand clear", "hand hits plane")
+        ),
+        "by_group": _by(records, lambda r: r["group"]),
+        "by_depth": _by(records, lambda r: r["depth"]),
+        "by_band_tip_widest": _by(records, lambda r: _split(r, r["tip_widest"], "tip widest", "wider behind")),
+        "by_band_fc_inside": _by(records, lambda r: _split(r, r["s_fc_inside"] <= INSIDE_MU, "fc inside", "tip only")),
+        "best_per_filter": best,
+        "high_score_failures": {"n": len(failed), "causes": dict(sorted(Counter(map(failure_cause, failed)).items()))},
+    }
 
 
-def lift_study(scene_seeds: list[int], grasps_per_object: int = 10, objects_per_scene: int = 3, seed: int = 0,
-               n_seeds: int = 24, filters: tuple[str, ...] = FILTERS, world: World | None = None,
-               verbose: bool = False) -> dict:
+def lift_study(
+    scene_seeds: list[int],
+    grasps_per_object: int = 10,
+    objects_per_scene: int = 3,
+    seed: int = 0,
+    n_seeds: int = 24,
+    filters: tuple[str, ...] = FILTERS,
+    world: World | None = None,
+    verbose: bool = False,
+) -> dict:
     """Execute grasps across score bands on `objects_per_scene` random objects per scene, and the
     best-scoring reachable grasp per object under each of `filters`."""
     camera = Intrinsics.default(320, 240)
@@ -227,15 +286,28 @@ def lift_study(scene_seeds: list[int], grasps_per_object: int = 10, objects_per_
         rng = np.random.default_rng([seed, scene_seed])
         chosen = rng.permutation(len(world.house.objects))[:objects_per_scene]
         for index in sorted(int(i) for i in chosen):
-            attempts = _study_object(world, scene_seed, index, grasps_per_object, n_seeds, filters,
-                                     np.random.default_rng([seed, scene_seed, index]))
+            attempts = _study_object(
+                world,
+                scene_seed,
+                index,
+                grasps_per_object,
+                n_seeds,
+                filters,
+                np.random.default_rng([seed, scene_seed, index]),
+            )
             records += attempts
             if not attempts:  # no stand-off pose on the floor, or no candidate grasp
                 skipped.append([scene_seed, index])
             if verbose:
                 print(f"scene {scene_seed} object {index}: {len(records)} attempts", file=sys.stderr, flush=True)
-    config = {"scenes": list(scene_seeds), "grasps_per_object": grasps_per_object, "objects_per_scene": objects_per_scene,
-              "seed": seed, "n_seeds": n_seeds, "filters": list(filters)}
+    config = {
+        "scenes": list(scene_seeds),
+        "grasps_per_object": grasps_per_object,
+        "objects_per_scene": objects_per_scene,
+        "seed": seed,
+        "n_seeds": n_seeds,
+        "filters": list(filters),
+    }
     return {"config": config, "skipped_objects": skipped, "records": records, "aggregate": aggregate(records, filters)}
 
 
@@ -250,15 +322,22 @@ def _table(title: str, rows: dict) -> str:
 
 def markdown(result: dict) -> str:
     a = result["aggregate"]
-    parts = [_table("Overall", {"all": a["overall"]}), _table("By score band", a["by_band"]),
-             _table("By band x clear of support plane", a["by_band_clear"]),
-             _table("By band x fingers/palm clear of support plane", a["by_band_hand_clear"]),
-             _table("By band x tip_widest", a["by_band_tip_widest"]), _table("By band x fc_inside", a["by_band_fc_inside"]),
-             _table("By category group", a["by_group"]), _table("By grasp depth (m)", a["by_depth"]),
-             _table("Best-scoring reachable grasp per object, by filter", a["best_per_filter"])]
+    parts = [
+        _table("Overall", {"all": a["overall"]}),
+        _table("By score band", a["by_band"]),
+        _table("By band x clear of support plane", a["by_band_clear"]),
+        _table("By band x fingers/palm clear of support plane", a["by_band_hand_clear"]),
+        _table("By band x tip_widest", a["by_band_tip_widest"]),
+        _table("By band x fc_inside", a["by_band_fc_inside"]),
+        _table("By category group", a["by_group"]),
+        _table("By grasp depth (m)", a["by_depth"]),
+        _table("Best-scoring reachable grasp per object, by filter", a["best_per_filter"]),
+    ]
     causes = a["high_score_failures"]
-    parts.append(f"### Failures with score >= {HIGH_SCORE:g} (n = {causes['n']})\n" +
-                 "\n".join(f"- {c}: {k}" for c, k in causes["causes"].items()))
+    parts.append(
+        f"### Failures with score >= {HIGH_SCORE:g} (n = {causes['n']})\n"
+        + "\n".join(f"- {c}: {k}" for c, k in causes["causes"].items())
+    )
     return "\n\n".join(parts)
 
 
@@ -270,8 +349,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("out/lift_study.json"))
     args = parser.parse_args(argv)
-    result = lift_study([int(s) for s in args.scenes.split(",")], args.grasps_per_object, args.objects_per_scene,
-                        args.seed, verbose=True)
+    result = lift_study(
+        [int(s) for s in args.scenes.split(",")],
+        args.grasps_per_object,
+        args.objects_per_scene,
+        args.seed,
+        verbose=True,
+    )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1))
     print(markdown(result))

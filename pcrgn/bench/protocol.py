@@ -5,7 +5,7 @@ A privileged agent (the oracle) also gets `PrivilegedView`, and its results say 
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -9,14 +9,28 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from pcrgn.sim.house import house  # noqa: E402
-from pcrgn.sim.maps import house_costmap  # noqa: E402
-from pcrgn.viz.topdown import save_map  # noqa: E402
+from pcrgn.sim.house import house
+from pcrgn.sim.maps import house_costmap
+from pcrgn.viz.topdown import save_map
 
-COLUMNS = ("agent", "track", "rules", "clock", "GT masks", "n", "total", "search", "grasp", "place", "SPL", "T_search", "compute")
+COLUMNS = (
+    "agent",
+    "track",
+    "rules",
+    "clock",
+    "GT masks",
+    "n",
+    "total",
+    "search",
+    "grasp",
+    "place",
+    "SPL",
+    "T_search",
+    "compute",
+)
 
 
 def label(data: dict) -> str:
@@ -30,13 +44,27 @@ def summary_rows(files: list[dict]) -> list[list[str]]:
     for data in files:
         a = data["aggregate"]
 
-        def fmt(key: str, digits: int = 1) -> str:
+        def fmt(key: str, digits: int = 1, a: dict = a) -> str:
             value = a.get(key)
             return "-" if value is None else f"{value:.{digits}f}"
 
-        rows.append([data["agent"], data["track"], data["rules"], data["clock"], "yes" if data.get("segmentation") else "no", str(a["n"]),
-                     f"{a['mean']:.1f} ± {a['ci95']:.1f}", fmt("mean_search"), fmt("mean_grasp"), fmt("mean_place"),
-                     fmt("mean_spl", 2), fmt("mean_t_search"), fmt("mean_compute_s", 2)])
+        rows.append(
+            [
+                data["agent"],
+                data["track"],
+                data["rules"],
+                data["clock"],
+                "yes" if data.get("segmentation") else "no",
+                str(a["n"]),
+                f"{a['mean']:.1f} ± {a['ci95']:.1f}",
+                fmt("mean_search"),
+                fmt("mean_grasp"),
+                fmt("mean_place"),
+                fmt("mean_spl", 2),
+                fmt("mean_t_search"),
+                fmt("mean_compute_s", 2),
+            ]
+        )
     return rows
 
 
@@ -85,8 +113,8 @@ def plot_trajectories(data: dict, folder: Path) -> list[Path]:
     for episode in data["episodes"]:
         spec = house(episode["scene_seed"])
         trajectory = np.array(episode["trajectory"])
-        title = (f"{data['agent']}: {episode['instruction']}\n"
-                 f"total {episode['total']:.1f} ({episode['state']}{': ' + episode['failure'] if episode['failure'] else ''})")
+        outcome = episode["state"] + (f": {episode['failure']}" if episode["failure"] else "")
+        title = f"{data['agent']}: {episode['instruction']}\ntotal {episode['total']:.1f} ({outcome})"
         path = folder / f"scene{episode['scene_seed']}_episode{episode['episode_seed']}.png"
         costmap = house_costmap(spec.bounds, spec.walls, spec.furniture)
         paths.append(save_map(path, spec, costmap, trajectory=trajectory, title=title))
@@ -108,6 +136,9 @@ def write_report(result_files: list[Path], out: Path, trajectories: bool = True)
         for data in files:
             plot_trajectories(data, out / "trajectories" / f"{data['agent']}_{data['track']}_{data['rules']}")
     report = out / "README.md"
-    report.write_text("# Evaluation report\n\n" + markdown_table(files)
-                      + "\n\n![scores](scores.png)\n\n![time to find](time_to_find.png)\n")
+    report.write_text(
+        "# Evaluation report\n\n"
+        + markdown_table(files)
+        + "\n\n![scores](scores.png)\n\n![time to find](time_to_find.png)\n"
+    )
     return report

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from pcrgn.agents import make_agent
 from pcrgn.agents.base import Agent
@@ -53,12 +53,23 @@ class EvalConfig:
         return SEGMENTATION_BY_TRACK[self.track] if self.segmentation is None else self.segmentation
 
     def header(self) -> dict:
-        return {"agent": self.agent, "track": self.track, "rules": self.rules, "clock": self.clock,
-                "segmentation": self.segmentation_allowed}
+        return {
+            "agent": self.agent,
+            "track": self.track,
+            "rules": self.rules,
+            "clock": self.clock,
+            "segmentation": self.segmentation_allowed,
+        }
 
 
-def run_episode(config: EvalConfig, scene_seed: int, episode_seed: int, world: World | None = None,
-                agent: Agent | None = None, observer: Callable[[Frame], None] | None = None) -> dict:
+def run_episode(
+    config: EvalConfig,
+    scene_seed: int,
+    episode_seed: int,
+    world: World | None = None,
+    agent: Agent | None = None,
+    observer: Callable[[Frame], None] | None = None,
+) -> dict:
     """Run one episode and return its result record (JSON-able).
 
     `agent` overrides the registered one (the demo inspects it afterwards); `observer` sees
@@ -90,17 +101,34 @@ def run_episode(config: EvalConfig, scene_seed: int, episode_seed: int, world: W
     found = log.t_search is not None
     spl = episode.shortest_path / max(log.path_at_arrival, episode.shortest_path, 1e-9) if found else 0.0
     return {
-        "scene_seed": scene_seed, "episode_seed": episode_seed, "instruction": task.instruction,
+        "scene_seed": scene_seed,
+        "episode_seed": episode_seed,
+        "instruction": task.instruction,
         "target": {"category": task.target_category, "room": task.target_room, "index": target},
-        "goal_room": task.goal_room, "privileged": agent.privileged,
-        "total": scores[config.track], "tracks": scores,
-        "search": search_score(log.t_search, rules), "grasp": log.grasp, "place": place_score(log.t_place, rules),
-        "state": log.state, "stage": log.stage, "failure": log.failure, "error": error,
-        "t_search": log.t_search, "t_place": log.t_place, "t_end": episode.now(),
-        "arrival_distance": log.arrival_distance, "place_distance": log.place_distance,
-        "path_length": log.path_length, "shortest_path": episode.shortest_path, "spl": spl,
-        "lift": log.lift, "lift_reason": log.lift_reason, "grasp_terms": log.grasp_terms,
-        "compute_s": log.compute_seconds, "wall_s": time.perf_counter() - started, "requests": log.requests,
+        "goal_room": task.goal_room,
+        "privileged": agent.privileged,
+        "total": scores[config.track],
+        "tracks": scores,
+        "search": search_score(log.t_search, rules),
+        "grasp": log.grasp,
+        "place": place_score(log.t_place, rules),
+        "state": log.state,
+        "stage": log.stage,
+        "failure": log.failure,
+        "error": error,
+        "t_search": log.t_search,
+        "t_place": log.t_place,
+        "t_end": episode.now(),
+        "arrival_distance": log.arrival_distance,
+        "place_distance": log.place_distance,
+        "path_length": log.path_length,
+        "shortest_path": episode.shortest_path,
+        "spl": spl,
+        "lift": log.lift,
+        "lift_reason": log.lift_reason,
+        "grasp_terms": log.grasp_terms,
+        "compute_s": log.compute_seconds,
+        "wall_s": time.perf_counter() - started,
+        "requests": log.requests,
         "trajectory": [[round(x, 3), round(y, 3)] for x, y in log.trajectory],
     }
-

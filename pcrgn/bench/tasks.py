@@ -29,10 +29,10 @@ class Task:
 
     @property
     def instruction(self) -> str:
-        def room(name: str) -> str:
-            return name.replace("_", " ")
-
-        return f"Go to the {room(self.target_room)}, pick the {self.target_category.replace('_', ' ')} and place in {room(self.goal_room)}"
+        room, target, goal = (
+            name.replace("_", " ") for name in (self.target_room, self.target_category, self.goal_room)
+        )
+        return f"Go to the {room}, pick the {target} and place in {goal}"
 
 
 def make_task(house: HouseSpec, episode_seed: int) -> tuple[Task, int]:

@@ -127,9 +127,15 @@ def _checked(grasps: GraspSet | np.ndarray) -> GraspSet:
     return grasps
 
 
-def _box_pairs(model: ObjectModelPoints, rot: np.ndarray, origin: np.ndarray, lo: np.ndarray,
-               hi: np.ndarray, cell: float,
-               aligned_to: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _box_pairs(
+    model: ObjectModelPoints,
+    rot: np.ndarray,
+    origin: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cell: float,
+    aligned_to: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(grasp index, point index, local coordinates) of each model point in each grasp's box.
 
     Grasp i's box is lo[i] <= (p - origin[i]) @ rot[i] <= hi[i] (closed). It is covered by cubes of
@@ -189,7 +195,7 @@ def collision_free(grasps: GraspSet, model: ObjectModelPoints, gripper: GripperM
         shifting = (x <= d - L - fw) & (x > d - L - fw - approach) & in_span
         hits = (in_height & (fingers | bottom | shifting)).sum(axis=1)
         volume = (2 * h * L * fw + h * (w + 2 * fw) * fw + h * (w + 2 * fw) * approach).ravel()
-        volume = volume / gripper.voxel_size ** 3
+        volume = volume / gripper.voxel_size**3
         out[sl] = ~(hits / (volume + 1e-6) > gripper.collision_thresh)
     return out
 
@@ -200,14 +206,16 @@ def _contact_normals(model: ObjectModelPoints, index: np.ndarray, radius: float)
     lengths = np.fromiter((len(n) for n in neighbours), dtype=np.int64, count=len(index))
     flat = np.fromiter((j for n in neighbours for j in n), dtype=np.int64, count=int(lengths.sum()))
     owner = np.repeat(np.arange(len(index)), lengths)
-    sums = np.stack([np.bincount(owner, weights=model.normals[flat, k], minlength=len(index))
-                     for k in range(3)], axis=1)
+    sums = np.stack(
+        [np.bincount(owner, weights=model.normals[flat, k], minlength=len(index)) for k in range(3)], axis=1
+    )
     norms = np.linalg.norm(sums, axis=1, keepdims=True)
     return np.divide(sums, norms, out=np.zeros_like(sums), where=norms > 1e-9)
 
 
-def force_closure_coefficient(grasps: GraspSet, model: ObjectModelPoints, gripper: GripperModel = GripperModel(),
-                              line_radius: float = LINE_RADIUS) -> np.ndarray:
+def force_closure_coefficient(
+    grasps: GraspSet, model: ObjectModelPoints, gripper: GripperModel = GripperModel(), line_radius: float = LINE_RADIUS
+) -> np.ndarray:
     """(N,) S_fc: the smallest mu of FRICTION_COEFFICIENTS at which the grasp is force-closure, else 2.
 
     The closing line passes through t + depth * a along b; jaw 1 closes from +w/2 toward -b and
@@ -228,7 +236,7 @@ def force_closure_coefficient(grasps: GraspSet, model: ObjectModelPoints, grippe
         hi = np.stack([d + r, w / 2, r], axis=1)
         g, j, local = _box_pairs(model, rot, t, lo, hi, 2 * line_radius)
         s = local[:, 1]
-        on = ((local[:, 0] - d[g]) ** 2 + local[:, 2] ** 2 <= line_radius ** 2) & (np.abs(s) <= w[g] / 2)
+        on = ((local[:, 0] - d[g]) ** 2 + local[:, 2] ** 2 <= line_radius**2) & (np.abs(s) <= w[g] / 2)
         g, j, s = g[on], j[on], s[on]
         if len(g) == 0:
             continue
@@ -244,8 +252,7 @@ def force_closure_coefficient(grasps: GraspSet, model: ObjectModelPoints, grippe
         m = len(gg)
         normals = _contact_normals(model, np.concatenate([j[last], j[first]]), line_radius)
         b = rot[gg, :, 1]
-        cos = np.minimum(np.abs(np.einsum("ni,ni->n", normals[:m], b)),
-                         np.abs(np.einsum("ni,ni->n", normals[m:], b)))
+        cos = np.minimum(np.abs(np.einsum("ni,ni->n", normals[:m], b)), np.abs(np.einsum("ni,ni->n", normals[m:], b)))
         alpha = np.arccos(np.clip(cos, 0.0, 1.0))  # a cancelled (zero) normal gives 90 deg: no mu
         passes = alpha[:, None] <= np.arctan(mus)[None, :] + _ANGLE_TOL
         best = np.where(passes.any(axis=1), mus[np.argmax(passes, axis=1)], NO_FORCE_CLOSURE)
@@ -264,14 +271,14 @@ def normal_aligned_count(grasps: GraspSet, model: ObjectModelPoints) -> np.ndarr
         lo = np.stack([np.minimum(d, 0.0), -w / 2, -h / 2], axis=1)
         hi = np.stack([np.maximum(d, 0.0), w / 2, h / 2], axis=1)
         g, _, p = _box_pairs(model, rot, t, lo, hi, _CELL_SN, aligned_to=rot[:, :, 0])
-        inside = ((p[:, 0] >= 0) & (p[:, 0] <= d[g]) & (np.abs(p[:, 1]) <= w[g] / 2)
-                  & (np.abs(p[:, 2]) <= h[g] / 2))
+        inside = (p[:, 0] >= 0) & (p[:, 0] <= d[g]) & (np.abs(p[:, 1]) <= w[g] / 2) & (np.abs(p[:, 2]) <= h[g] / 2)
         out[sl] = np.bincount(g[inside], minlength=len(rot))
     return out
 
 
-def grasp_scores(grasps: GraspSet, model: ObjectModelPoints, gripper: GripperModel = GripperModel(),
-                 line_radius: float = LINE_RADIUS) -> GraspScores:
+def grasp_scores(
+    grasps: GraspSet, model: ObjectModelPoints, gripper: GripperModel = GripperModel(), line_radius: float = LINE_RADIUS
+) -> GraspScores:
     """All metric terms of every grasp, and its score (0..50)."""
     grasps = _checked(grasps)
     c = collision_free(grasps, model, gripper)
@@ -281,9 +288,13 @@ def grasp_scores(grasps: GraspSet, model: ObjectModelPoints, gripper: GripperMod
     return GraspScores(collision_free=c, s_fc=s_fc, s_n=s_n, score=score)
 
 
-def mean_grasp_score(grasps: GraspSet, model: ObjectModelPoints, max_grasps: int = MAX_GRASPS,
-                     gripper: GripperModel = GripperModel(),
-                     line_radius: float = LINE_RADIUS) -> tuple[float, GraspScores]:
+def mean_grasp_score(
+    grasps: GraspSet,
+    model: ObjectModelPoints,
+    max_grasps: int = MAX_GRASPS,
+    gripper: GripperModel = GripperModel(),
+    line_radius: float = LINE_RADIUS,
+) -> tuple[float, GraspScores]:
     """The episode's grasp score: the MEAN score of the first `max_grasps` submitted (0 if none),
     with the terms of those kept grasps."""
     kept = _checked(grasps)[:max_grasps]

@@ -26,9 +26,16 @@ class GraspSet:
         self._array.setflags(write=False)
 
     @classmethod
-    def from_poses(cls, rotations: np.ndarray, translations: np.ndarray, widths: np.ndarray | float,
-                   depths: np.ndarray | float, scores: np.ndarray | float = 0.0,
-                   heights: np.ndarray | float = DEFAULT_HEIGHT, object_ids: np.ndarray | float = -1) -> "GraspSet":
+    def from_poses(
+        cls,
+        rotations: np.ndarray,
+        translations: np.ndarray,
+        widths: np.ndarray | float,
+        depths: np.ndarray | float,
+        scores: np.ndarray | float = 0.0,
+        heights: np.ndarray | float = DEFAULT_HEIGHT,
+        object_ids: np.ndarray | float = -1,
+    ) -> GraspSet:
         """Assemble grasps from their parts; scalars broadcast over all grasps."""
         rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
         n = len(rotations)
@@ -49,7 +56,7 @@ class GraspSet:
     def __len__(self) -> int:
         return len(self._array)
 
-    def __getitem__(self, index) -> "GraspSet":
+    def __getitem__(self, index) -> GraspSet:
         return GraspSet(self._array[np.atleast_1d(np.arange(len(self))[index])])
 
     @property
@@ -80,14 +87,14 @@ class GraspSet:
     def object_ids(self) -> np.ndarray:
         return self._array[:, 16]
 
-    def transformed(self, pose: np.ndarray) -> "GraspSet":
+    def transformed(self, pose: np.ndarray) -> GraspSet:
         """The same grasps expressed in another frame: `pose` maps this frame to that one."""
         array = self._array.copy()
         array[:, 4:13] = (pose[:3, :3] @ self.rotations).reshape(-1, 9)
         array[:, 13:16] = self.translations @ pose[:3, :3].T + pose[:3, 3]
         return GraspSet(array)
 
-    def sorted_by_score(self) -> "GraspSet":
+    def sorted_by_score(self) -> GraspSet:
         """Best first (a stable sort, so ties keep their order)."""
         return GraspSet(self._array[np.argsort(-self.scores, kind="stable")])
 

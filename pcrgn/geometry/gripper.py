@@ -27,7 +27,14 @@ def gripper_points(grasps: GraspSet) -> np.ndarray:
             _box_corners(back, tip, half, half + FINGER_WIDTH, -h, h),
             _box_corners(back, tip, -half - FINGER_WIDTH, -half, -h, h),
             _box_corners(back - BASE_DEPTH, back, -half - FINGER_WIDTH, half + FINGER_WIDTH, -h, h),
-            _box_corners(back - BASE_DEPTH - WRIST_LENGTH, back - BASE_DEPTH, -WRIST_RADIUS, WRIST_RADIUS, -WRIST_RADIUS, WRIST_RADIUS),
+            _box_corners(
+                back - BASE_DEPTH - WRIST_LENGTH,
+                back - BASE_DEPTH,
+                -WRIST_RADIUS,
+                WRIST_RADIUS,
+                -WRIST_RADIUS,
+                WRIST_RADIUS,
+            ),
         ]
         points.append(np.concatenate(outline))
     local = np.array(points)

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def voxel_downsample(points: np.ndarray, voxel_size: float,
-                     normals: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+def voxel_downsample(
+    points: np.ndarray, voxel_size: float, normals: np.ndarray | None = None
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """One point per occupied voxel: the mean of its points (Open3D's `voxel_down_sample`).
 
     The grid is Open3D's: voxel index = floor((p - (min(points) - voxel_size / 2)) / voxel_size),
@@ -37,8 +38,7 @@ def voxel_downsample(points: np.ndarray, voxel_size: float,
     inverse = inverse.ravel()
 
     def voxel_mean(values: np.ndarray) -> np.ndarray:
-        sums = np.stack([np.bincount(inverse, weights=values[:, k], minlength=len(counts))
-                         for k in range(3)], axis=1)
+        sums = np.stack([np.bincount(inverse, weights=values[:, k], minlength=len(counts)) for k in range(3)], axis=1)
         return sums / counts[:, None]
 
     means = voxel_mean(points)

@@ -33,8 +33,14 @@ def _perpendicular_basis(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, np.cross(axes, u)
 
 
-def antipodal_pairs(points: np.ndarray, normals: np.ndarray, seeds: np.ndarray, tree: cKDTree | None = None,
-                    line_radius: float = 0.003, max_width: float = MAX_WIDTH - WIDTH_MARGIN) -> tuple[np.ndarray, np.ndarray]:
+def antipodal_pairs(
+    points: np.ndarray,
+    normals: np.ndarray,
+    seeds: np.ndarray,
+    tree: cKDTree | None = None,
+    line_radius: float = 0.003,
+    max_width: float = MAX_WIDTH - WIDTH_MARGIN,
+) -> tuple[np.ndarray, np.ndarray]:
     """For each seed index, the index of its antipodal partner (or -1), and the pair distance."""
     tree = tree or cKDTree(points)
     partners = np.full(len(seeds), -1)
@@ -56,9 +62,16 @@ def antipodal_pairs(points: np.ndarray, normals: np.ndarray, seeds: np.ndarray, 
     return partners, distances
 
 
-def antipodal_grasps(points: np.ndarray, normals: np.ndarray, n_seeds: int, rng: np.random.Generator,
-                     angles: int = GSNET_ANGLES, depths: tuple[float, ...] = GSNET_DEPTHS,
-                     snap_to_surface: bool = True, voxel: float = 0.003) -> GraspSet:
+def antipodal_grasps(
+    points: np.ndarray,
+    normals: np.ndarray,
+    n_seeds: int,
+    rng: np.random.Generator,
+    angles: int = GSNET_ANGLES,
+    depths: tuple[float, ...] = GSNET_DEPTHS,
+    snap_to_surface: bool = True,
+    voxel: float = 0.003,
+) -> GraspSet:
     """Candidate grasps over `n_seeds` random seed points: angles x depths (x2 with snapping).
 
     The cloud is first thinned to one point per `voxel` (dense models have ~1 point per mm^2,
@@ -81,7 +94,7 @@ def antipodal_grasps(points: np.ndarray, normals: np.ndarray, n_seeds: int, rng:
     theta = np.arange(angles) * np.pi / angles
     approach = np.cos(theta)[None, :, None] * u[:, None, :] + np.sin(theta)[None, :, None] * v[:, None, :]
     approach = np.concatenate([approach, -approach], axis=1)  # both ways along each in-plane direction
-    n_pairs, n_dirs = approach.shape[:2]
+    _n_pairs, n_dirs = approach.shape[:2]
     b = np.broadcast_to(closing[:, None, :], approach.shape)
     rotations = np.stack([approach, b, np.cross(approach, b)], axis=-1).reshape(-1, 3, 3)
     centres = np.repeat(middle, n_dirs, axis=0)
@@ -96,8 +109,15 @@ def antipodal_grasps(points: np.ndarray, normals: np.ndarray, n_seeds: int, rng:
     return GraspSet(np.concatenate([g.array for g in grasps]))
 
 
-def _snap(tree: cKDTree, points: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
-          widths: np.ndarray, height: float = 0.02, reach: float = 0.08) -> np.ndarray:
+def _snap(
+    tree: cKDTree,
+    points: np.ndarray,
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    widths: np.ndarray,
+    height: float = 0.02,
+    reach: float = 0.08,
+) -> np.ndarray:
     """Slide each grasp point back along its approach to just before the first surface point
     inside the gripper's closing slab (within `reach`), if any."""
     result = translations.copy()
@@ -106,7 +126,12 @@ def _snap(tree: cKDTree, points: np.ndarray, rotations: np.ndarray, translations
         if not near:
             continue
         local = (points[near] - t) @ rotation
-        slab = (np.abs(local[:, 1]) <= w / 2) & (np.abs(local[:, 2]) <= height / 2) & (local[:, 0] > -reach) & (local[:, 0] < reach)
+        slab = (
+            (np.abs(local[:, 1]) <= w / 2)
+            & (np.abs(local[:, 2]) <= height / 2)
+            & (local[:, 0] > -reach)
+            & (local[:, 0] < reach)
+        )
         if slab.any():
             result[i] = t + (local[slab, 0].min() - 0.001) * rotation[:, 0]
     return result

@@ -23,8 +23,13 @@ INSET_MU = 1.0
 
 def inset_force_closure(grasps: GraspSet, model: ObjectModelPoints, inset: float = INSET) -> np.ndarray:
     """(N,) S_fc of each grasp with its contact line moved `inset` back along the approach."""
-    shifted = GraspSet.from_poses(grasps.rotations, grasps.translations - inset * grasps.rotations[:, :, 0],
-                                  grasps.widths, grasps.depths, heights=grasps.heights)
+    shifted = GraspSet.from_poses(
+        grasps.rotations,
+        grasps.translations - inset * grasps.rotations[:, :, 0],
+        grasps.widths,
+        grasps.depths,
+        heights=grasps.heights,
+    )
     return force_closure_coefficient(shifted, model)
 
 

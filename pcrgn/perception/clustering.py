@@ -50,7 +50,9 @@ def cluster_labels(points: np.ndarray, eps: float = 0.015, min_points: int = 5) 
 
     pairs = cKDTree(centres).query_pairs(eps, output_type="ndarray")
     a, b = pairs[:, 0], pairs[:, 1]
-    density = counts + np.bincount(a, weights=counts[b], minlength=cells) + np.bincount(b, weights=counts[a], minlength=cells)
+    density = (
+        counts + np.bincount(a, weights=counts[b], minlength=cells) + np.bincount(b, weights=counts[a], minlength=cells)
+    )
     core = density >= min_points
     linked = core[a] & core[b]
     graph = coo_matrix((np.ones(int(linked.sum()), dtype=np.int8), (a[linked], b[linked])), shape=(cells, cells))
@@ -64,8 +66,13 @@ def cluster_labels(points: np.ndarray, eps: float = 0.015, min_points: int = 5) 
     return label[inverse]
 
 
-def dominant_cluster(points: np.ndarray, eps: float = 0.015, min_points: int = 5,
-                     spacing: float | None = None, spacing_factor: float = SPACING_FACTOR) -> np.ndarray:
+def dominant_cluster(
+    points: np.ndarray,
+    eps: float = 0.015,
+    min_points: int = 5,
+    spacing: float | None = None,
+    spacing_factor: float = SPACING_FACTOR,
+) -> np.ndarray:
     """(N,) bool mask of the object's dominant cluster: the one with the most points.
 
     "Largest" is the rule because the bleed is a thin strip along the silhouette, split across

@@ -38,9 +38,15 @@ REFERENCES = ("vs_exact", "vs_true")
 EIGHT = np.ones((3, 3), dtype=bool)
 
 
-def centroid_error_study(scene_seeds: list[int], dilations: tuple[int, ...] = (0, 1, 2, 3), views_per_scene: int = 6,
-                         seed: int = 0, max_depth: float = 4.0, min_pixels: int = 50,
-                         world: World | None = None) -> dict:
+def centroid_error_study(
+    scene_seeds: list[int],
+    dilations: tuple[int, ...] = (0, 1, 2, 3),
+    views_per_scene: int = 6,
+    seed: int = 0,
+    max_depth: float = 4.0,
+    min_pixels: int = 50,
+    world: World | None = None,
+) -> dict:
     """Centroid errors (m) per reference, subset ("all", "small"), dilation and method.
 
     Returns {"config": ..., "count": {subset: n}, "errors": {reference: {subset: {dilation:
@@ -54,11 +60,24 @@ def centroid_error_study(scene_seeds: list[int], dilations: tuple[int, ...] = (0
         for frame in _views(world, views_per_scene, rng):
             samples.extend(_measure(world, frame, dilations, max_depth, min_pixels))
     subsets = {"all": samples, "small": [s for s in samples if s["pixels"] < SMALL_PIXELS]}
-    errors = {ref: {name: {str(k): {m: _stats([s[(ref, k, m)] for s in subset]) for m in METHODS} for k in dilations}
-                    for name, subset in subsets.items()} for ref in REFERENCES}
-    config = {"scene_seeds": list(scene_seeds), "dilations": list(dilations), "views_per_scene": views_per_scene,
-              "seed": seed, "max_depth": max_depth, "min_pixels": min_pixels, "dilation": "8-connected (3x3) per pixel",
-              "image": [world.config.head_camera.width, world.config.head_camera.height], "units": "m"}
+    errors = {
+        ref: {
+            name: {str(k): {m: _stats([s[(ref, k, m)] for s in subset]) for m in METHODS} for k in dilations}
+            for name, subset in subsets.items()
+        }
+        for ref in REFERENCES
+    }
+    config = {
+        "scene_seeds": list(scene_seeds),
+        "dilations": list(dilations),
+        "views_per_scene": views_per_scene,
+        "seed": seed,
+        "max_depth": max_depth,
+        "min_pixels": min_pixels,
+        "dilation": "8-connected (3x3) per pixel",
+        "image": [world.config.head_camera.width, world.config.head_camera.height],
+        "units": "m",
+    }
     return {"config": config, "count": {name: len(subset) for name, subset in subsets.items()}, "errors": errors}
 
 
@@ -98,7 +117,10 @@ def _measure(world: World, frame, dilations, max_depth: float, min_pixels: int) 
         for k in dilations:
             mask = binary_dilation(exact, EIGHT, iterations=k) if k else exact
             cloud = masked_cloud(frame, mask, max_depth)
-            clouds = {"raw": cloud, "clustered": cloud[dominant_cluster(cloud, spacing=pixel_spacing(frame, mask, max_depth))]}
+            clouds = {
+                "raw": cloud,
+                "clustered": cloud[dominant_cluster(cloud, spacing=pixel_spacing(frame, mask, max_depth))],
+            }
             for method, points in clouds.items():
                 for ref, centre in centres.items():
                     sample[(ref, k, method)] = float(np.linalg.norm(points.mean(axis=0) - centre))
@@ -117,8 +139,11 @@ def markdown(result: dict) -> str:
     """The study as markdown tables, errors in mm."""
     lines = []
     for subset, n in result["count"].items():
-        lines += [f"\n**{subset} objects (n = {n})**, centroid error in mm (mean / median / p90)\n",
-                  "| reference | dilation (px) | raw | clustered |", "|---|---|---|---|"]
+        lines += [
+            f"\n**{subset} objects (n = {n})**, centroid error in mm (mean / median / p90)\n",
+            "| reference | dilation (px) | raw | clustered |",
+            "|---|---|---|---|",
+        ]
         for ref in REFERENCES:
             for k, methods in result["errors"][ref][subset].items():
                 cells = [" / ".join(f"{1000 * methods[m][s]:.1f}" for s in ("mean", "median", "p90")) for m in METHODS]

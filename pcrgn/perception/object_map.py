@@ -47,15 +47,24 @@ class ObservedObject:
 class ObjectMap:
     """Fused objects across frames, associated by category and geometry."""
 
-    def __init__(self, voxel: float = 0.005, merge_distance: float = 0.15, overlap_radius: float = 0.025,
-                 min_overlap: float = 0.2, max_points: int = 20_000, seed: int = 0):
+    def __init__(
+        self,
+        voxel: float = 0.005,
+        merge_distance: float = 0.15,
+        overlap_radius: float = 0.025,
+        min_overlap: float = 0.2,
+        max_points: int = 20_000,
+        seed: int = 0,
+    ):
         """`merge_distance`: centroids this close (m) are one object. `overlap_radius`,
         `min_overlap`: or when this fraction of either cloud lies within the radius of the
         other. `max_points`: fused clouds are randomly thinned to this size (seeded)."""
         if voxel <= 0 or merge_distance < 0 or overlap_radius <= 0 or not 0 < min_overlap <= 1 or max_points < 1:
-            raise ValueError("ObjectMap needs voxel > 0, merge_distance >= 0, overlap_radius > 0, "
-                             f"0 < min_overlap <= 1, max_points >= 1; got {voxel}, {merge_distance}, "
-                             f"{overlap_radius}, {min_overlap}, {max_points}")
+            raise ValueError(
+                "ObjectMap needs voxel > 0, merge_distance >= 0, overlap_radius > 0, "
+                f"0 < min_overlap <= 1, max_points >= 1; got {voxel}, {merge_distance}, "
+                f"{overlap_radius}, {min_overlap}, {max_points}"
+            )
         self.voxel, self.merge_distance = voxel, merge_distance
         self.overlap_radius, self.min_overlap, self.max_points = overlap_radius, min_overlap, max_points
         self._rng = np.random.default_rng(seed)
@@ -110,7 +119,9 @@ class ObjectMap:
         if np.linalg.norm(obj.centroid - points.mean(axis=0)) <= self.merge_distance:
             return True
         r = self.overlap_radius
-        if np.any(points.min(axis=0) > obj.points.max(axis=0) + r) or np.any(points.max(axis=0) < obj.points.min(axis=0) - r):
+        if np.any(points.min(axis=0) > obj.points.max(axis=0) + r) or np.any(
+            points.max(axis=0) < obj.points.min(axis=0) - r
+        ):
             return False
         near_new = np.isfinite(obj.tree.query(points, distance_upper_bound=r)[0]).mean()
         if near_new >= self.min_overlap:

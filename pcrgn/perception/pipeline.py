@@ -30,8 +30,14 @@ and the edge bleed it removes matters for the small objects that are grasped."""
 class Perception:
     """Segment each frame, back-project each instance, keep its dominant cluster, fuse it."""
 
-    def __init__(self, segmenter: Segmenter, cluster: bool = True, max_depth: float = 4.0,
-                 min_points: int = 30, object_map: ObjectMap | None = None):
+    def __init__(
+        self,
+        segmenter: Segmenter,
+        cluster: bool = True,
+        max_depth: float = 4.0,
+        min_points: int = 30,
+        object_map: ObjectMap | None = None,
+    ):
         """`max_depth`: ignore depth beyond this (m). `min_points`: drop instances with fewer
         points (after clustering) than this. `object_map`: the map to fill (a default one)."""
         self.segmenter, self.cluster = segmenter, cluster

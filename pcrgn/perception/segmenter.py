@@ -47,7 +47,9 @@ class GroundTruthSegmenter(Segmenter):
 
     def detect(self, frame: Frame) -> list[Detection]:
         if frame.segmentation is None or frame.instances is None:
-            raise ValueError("this frame carries no ground-truth segmentation: request it with segmentation=True (easy mode)")
+            raise ValueError(
+                "this frame carries no ground-truth segmentation: request it with segmentation=True (easy mode)"
+            )
         detections = []
         for instance, (category, _) in sorted(frame.instances.items()):
             mask = frame.segmentation == instance

@@ -7,10 +7,11 @@ draws per frame) measured in the same run.
 
 from __future__ import annotations
 
+import functools
 import platform
 import statistics
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -65,7 +66,10 @@ def benchmark_simulator(seeds: list[int], repeats: int = 20) -> dict:
         builds.append(time.perf_counter() - start)
         settles.append(scene.settle_report)
     result: dict = {
-        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}, mujoco {mujoco.__version__}",
+        "machine": (
+            f"{platform.machine()}, {platform.processor() or 'cpu'}, "
+            f"python {platform.python_version()}, mujoco {mujoco.__version__}"
+        ),
         "seeds": seeds,
         "house_spec_s": statistics.median(generate),
         "build_and_settle_s": statistics.median(builds),
@@ -79,12 +83,14 @@ def benchmark_simulator(seeds: list[int], repeats: int = 20) -> dict:
         world.reset(seeds[0], 0, allow_segmentation=True)
         rig, data = world._rig, world.scene.data
         rig.capture(data, "head", True)
-        ours_rgbd = _median_seconds(lambda: rig.capture(data, "head", False), repeats)
-        ours_full = _median_seconds(lambda: rig.capture(data, "head", True), repeats)
+        ours_rgbd = _median_seconds(functools.partial(rig.capture, data, "head", False), repeats)
+        ours_full = _median_seconds(functools.partial(rig.capture, data, "head", True), repeats)
         stock = _stock_renderer_seconds(world, k, repeats)
         result["frames"][f"{width}x{height}"] = {
-            "rgb_depth_s": ours_rgbd, "rgb_depth_segmentation_s": ours_full,
-            "stock_renderer_three_pass_s": stock, "speedup_vs_stock": stock / ours_full,
+            "rgb_depth_s": ours_rgbd,
+            "rgb_depth_segmentation_s": ours_full,
+            "stock_renderer_three_pass_s": stock,
+            "speedup_vs_stock": stock / ours_full,
         }
     model, data = world.scene.model, world.scene.data
     steps = 2000

@@ -69,9 +69,7 @@ class CostMap:
         """(H, W) of the grid."""
         return self.occupied.shape
 
-    def world_to_cell(
-        self, xy: np.ndarray | Sequence[float]
-    ) -> tuple[int, int] | tuple[np.ndarray, np.ndarray]:
+    def world_to_cell(self, xy: np.ndarray | Sequence[float]) -> tuple[int, int] | tuple[np.ndarray, np.ndarray]:
         """(row, col) of the cell containing ``xy`` (a point, or (N, 2) points -> index arrays).
 
         Indices are not clipped: points outside the map give out-of-range indices (see `in_bounds`).

@@ -49,9 +49,7 @@ def plan_path(costmap: CostMap, start_xy: Sequence[float], goal_xy: Sequence[flo
     width = costmap.shape[1]
     source = start_cell[0] * width + start_cell[1]
     target = goal_cell[0] * width + goal_cell[1]
-    _, predecessors = csgraph.dijkstra(
-        _graph(costmap), directed=False, indices=source, return_predecessors=True
-    )
+    _, predecessors = csgraph.dijkstra(_graph(costmap), directed=False, indices=source, return_predecessors=True)
     nodes = [target]
     while nodes[-1] != source:
         nodes.append(int(predecessors[nodes[-1]]))
@@ -108,8 +106,7 @@ def nearest_reachable(
     reachable = np.asarray(reachable)
     if reachable.shape != costmap.shape or reachable.dtype != bool:
         raise ValueError(
-            f"reachable must be a boolean array of shape {costmap.shape}, "
-            f"got {reachable.dtype} {reachable.shape}"
+            f"reachable must be a boolean array of shape {costmap.shape}, got {reachable.dtype} {reachable.shape}"
         )
     height, width = costmap.shape
     res, (ox, oy) = costmap.resolution, costmap.origin

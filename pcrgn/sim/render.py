@@ -37,8 +37,9 @@ class OffscreenRenderer:
         """(rgb uint8 HxWx3, depth float32 HxW metres, geom id int32 HxW with -1 = nothing)."""
         self._gl.make_current()
         self._camera.fixedcamid = camera_id
-        mujoco.mjv_updateScene(self._model, data, self._option, None, self._camera,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+        mujoco.mjv_updateScene(
+            self._model, data, self._option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
+        )
         flags = self._scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
@@ -69,7 +70,11 @@ class OffscreenRenderer:
 
     def _geom_ids(self, colours: np.ndarray) -> np.ndarray:
         """Decode the id colours of the segmentation pass into geom ids (-1 where none)."""
-        segid = colours[..., 0].astype(np.int32) | (colours[..., 1].astype(np.int32) << 8) | (colours[..., 2].astype(np.int32) << 16)
+        segid = (
+            colours[..., 0].astype(np.int32)
+            | (colours[..., 1].astype(np.int32) << 8)
+            | (colours[..., 2].astype(np.int32) << 16)
+        )
         lookup = np.full(self._scene.ngeom + 1, -1, dtype=np.int32)
         for geom in self._scene.geoms[: self._scene.ngeom]:
             if geom.segid >= 0 and geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:

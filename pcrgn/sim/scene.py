@@ -26,8 +26,10 @@ PARKED = np.array([0.0, 0.0, 20.0])
 """Where the robot waits, above the house, while the scene settles before an episode."""
 
 FLOOR_COLOURS = {
-    "kitchen": (0.82, 0.8, 0.74), "bedroom": (0.7, 0.62, 0.52),
-    "living_room": (0.62, 0.55, 0.48), "parlor": (0.75, 0.72, 0.68),
+    "kitchen": (0.82, 0.8, 0.74),
+    "bedroom": (0.7, 0.62, 0.52),
+    "living_room": (0.62, 0.55, 0.48),
+    "parlor": (0.75, 0.72, 0.68),
 }
 WALL_RGBA = [0.93, 0.92, 0.88, 1.0]
 
@@ -56,8 +58,9 @@ class Scene:
         return self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy()
 
 
-def build_scene(house: HouseSpec, robot: RobotConfig, head_fovy: float, hand_fovy: float,
-                max_image: tuple[int, int] = (640, 480)) -> Scene:
+def build_scene(
+    house: HouseSpec, robot: RobotConfig, head_fovy: float, hand_fovy: float, max_image: tuple[int, int] = (640, 480)
+) -> Scene:
     """Compile `house` with the robot into a model, then settle the objects."""
     spec = mujoco.MjSpec()
     spec.modelname = f"house_{house.seed}"
@@ -78,8 +81,13 @@ def build_scene(house: HouseSpec, robot: RobotConfig, head_fovy: float, hand_fov
     models = _add_objects(spec, house, body_instance)
     add_robot(spec, robot, head_fovy, hand_fovy)
     xmin, ymin, xmax, ymax = house.bounds
-    spec.worldbody.add_light(pos=[(xmin + xmax) / 2, (ymin + ymax) / 2, 6.0], dir=[0.2, 0.1, -1.0],
-                             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, diffuse=[0.6, 0.6, 0.6], castshadow=False)
+    spec.worldbody.add_light(
+        pos=[(xmin + xmax) / 2, (ymin + ymax) / 2, 6.0],
+        dir=[0.2, 0.1, -1.0],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        diffuse=[0.6, 0.6, 0.6],
+        castshadow=False,
+    )
 
     model = spec.compile()
     data = mujoco.MjData(model)
@@ -89,9 +97,16 @@ def build_scene(house: HouseSpec, robot: RobotConfig, head_fovy: float, hand_fov
         geom_instance[model.geom_bodyid == body] = instance
     bodies = np.array([model.body(f"object_{i}").id for i in range(len(house.objects))], dtype=int)
     joints = [model.body_jntadr[b] for b in bodies]
-    scene = Scene(house, model, data, geom_instance, models, bodies,
-                  np.array([model.jnt_qposadr[j] for j in joints], dtype=int),
-                  np.array([model.jnt_dofadr[j] for j in joints], dtype=int))
+    scene = Scene(
+        house,
+        model,
+        data,
+        geom_instance,
+        models,
+        bodies,
+        np.array([model.jnt_qposadr[j] for j in joints], dtype=int),
+        np.array([model.jnt_dofadr[j] for j in joints], dtype=int),
+    )
     scene.settle_report = settle(scene)
     return scene
 
@@ -113,7 +128,7 @@ def settle(scene: Scene, seconds: float = SETTLE_SECONDS) -> dict[str, float]:
     park_robot(scene)
     mujoco.mj_forward(model, data)
     start = [scene.object_pose(i) for i in range(len(scene.object_bodies))]
-    for _ in range(int(round(seconds / model.opt.timestep))):
+    for _ in range(round(seconds / model.opt.timestep)):
         mujoco.mj_step(model, data)
     data.qvel[:] = 0.0
     mujoco.mj_forward(model, data)
@@ -133,31 +148,50 @@ def _rgba(rgb: tuple[float, float, float]) -> list[float]:
 
 def _add_floor(spec: mujoco.MjSpec, house: HouseSpec) -> None:
     xmin, ymin, xmax, ymax = house.bounds
-    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
-                            size=[(xmax - xmin) / 2 + 1, (ymax - ymin) / 2 + 1, 0.1],
-                            pos=[(xmin + xmax) / 2, (ymin + ymax) / 2, 0], rgba=[0.5, 0.5, 0.5, 1])
+    spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[(xmax - xmin) / 2 + 1, (ymax - ymin) / 2 + 1, 0.1],
+        pos=[(xmin + xmax) / 2, (ymin + ymax) / 2, 0],
+        rgba=[0.5, 0.5, 0.5, 1],
+    )
     for room in house.rooms:
         x0, y0, x1, y1 = room.bounds
-        spec.worldbody.add_geom(name=f"floor_{room.name}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                size=[(x1 - x0) / 2, (y1 - y0) / 2, 0.0005], pos=[(x0 + x1) / 2, (y0 + y1) / 2, 0.0005],
-                                rgba=_rgba(FLOOR_COLOURS[room.name]), contype=0, conaffinity=0)
+        spec.worldbody.add_geom(
+            name=f"floor_{room.name}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[(x1 - x0) / 2, (y1 - y0) / 2, 0.0005],
+            pos=[(x0 + x1) / 2, (y0 + y1) / 2, 0.0005],
+            rgba=_rgba(FLOOR_COLOURS[room.name]),
+            contype=0,
+            conaffinity=0,
+        )
 
 
 def _add_walls(spec: mujoco.MjSpec, house: HouseSpec, body_instance: dict[str, int]) -> None:
     for index, wall in enumerate(house.walls):
         name = f"wall_{index}"
         body = spec.worldbody.add_body(name=name, pos=[*wall.center, WALL_HEIGHT / 2])
-        body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[wall.size[0] / 2, wall.size[1] / 2, WALL_HEIGHT / 2], rgba=WALL_RGBA)
+        body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_BOX, size=[wall.size[0] / 2, wall.size[1] / 2, WALL_HEIGHT / 2], rgba=WALL_RGBA
+        )
         body_instance[name] = house.wall_instance_id(index)
 
 
 def _add_furniture(spec: mujoco.MjSpec, house: HouseSpec, body_instance: dict[str, int]) -> None:
     for index, piece in enumerate(house.furniture):
         name = f"furniture_{index}"
-        body = spec.worldbody.add_body(name=name, pos=[*piece.position, 0.0], quat=quat_from_matrix(rotation_z(piece.yaw)))
+        body = spec.worldbody.add_body(
+            name=name, pos=[*piece.position, 0.0], quat=quat_from_matrix(rotation_z(piece.yaw))
+        )
         for box in piece.model.boxes:
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(box.center), size=list(box.half_size),
-                          rgba=list(box.rgba), friction=[0.8, 0.01, 0.001])
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=list(box.center),
+                size=list(box.half_size),
+                rgba=list(box.rgba),
+                friction=[0.8, 0.01, 0.001],
+            )
         body_instance[name] = house.furniture_instance_id(index)
 
 
@@ -167,13 +201,20 @@ def _add_objects(spec: mujoco.MjSpec, house: HouseSpec, body_instance: dict[str,
         model = make_object(placement.category, placement.seed)
         models.append(model)
         name = f"object_{index}"
-        body = spec.worldbody.add_body(name=name, pos=list(placement.position),
-                                       quat=quat_from_matrix(rotation_z(placement.yaw)))
+        body = spec.worldbody.add_body(
+            name=name, pos=list(placement.position), quat=quat_from_matrix(rotation_z(placement.yaw))
+        )
         body.add_freejoint(name=name)
         for part_index, (part, mass) in enumerate(zip(model.parts, part_masses(model))):
             mesh = f"{name}_part{part_index}"
             spec.add_mesh(name=mesh, uservert=part.vertices.ravel().tolist(), userface=part.faces.ravel().tolist())
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh, mass=float(mass), rgba=list(part.rgba),
-                          friction=[1.0, 0.01, 0.001], condim=4)
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_MESH,
+                meshname=mesh,
+                mass=float(mass),
+                rgba=list(part.rgba),
+                friction=[1.0, 0.01, 0.001],
+                condim=4,
+            )
         body_instance[name] = house.object_instance_id(index)
     return tuple(models)

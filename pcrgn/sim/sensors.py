@@ -50,7 +50,9 @@ class CameraRig:
             self._renderers[key] = OffscreenRenderer(self._model, k.width, k.height)
         return self._renderers[key]
 
-    def capture(self, data: mujoco.MjData, camera: str, segmentation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    def capture(
+        self, data: mujoco.MjData, camera: str, segmentation: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
         """(rgb, depth, pose, segmentation or None) of `camera` in the current state."""
         k = self.intrinsics(camera)
         renderer = self._renderer(k)

@@ -17,8 +17,15 @@ def show_scene(seed: int, episode_seed: int, out: Path, width: int = 640, height
     world = World(WorldConfig(head_camera=camera, hand_camera=camera))
     world.reset(seed, episode_seed, allow_segmentation=True)
     house = world.house
-    paths = [save_map(out / "map.png", house, world.cost_map(), robot=world.base,
-                      title=f"house {seed}: {len(house.furniture)} furniture, {len(house.objects)} objects")]
+    paths = [
+        save_map(
+            out / "map.png",
+            house,
+            world.cost_map(),
+            robot=world.base,
+            title=f"house {seed}: {len(house.furniture)} furniture, {len(house.objects)} objects",
+        )
+    ]
     for name in ("head", "hand"):
         paths.append(save_frame_strip(out / f"{name}.png", world.sensors(name, segmentation=True)))
     return paths

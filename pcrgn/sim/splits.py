@@ -7,7 +7,7 @@ benchmark reports on and which the training scripts may read.
 from __future__ import annotations
 
 SPLITS: dict[str, range] = {
-    "train": range(0, 64),
+    "train": range(64),
     "val": range(64, 80),
     "test": range(80, 100),
 }

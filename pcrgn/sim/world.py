@@ -9,6 +9,7 @@ anything changes, so a refused request leaves the world as it was.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import mujoco
@@ -199,7 +200,10 @@ class World:
         """Push the robot's state into the MuJoCo mocap bodies and recompute kinematics."""
         scene, data = self.scene, self.scene.data
         base = self._base_matrix()
-        for name, pose in (("robot_base", base), ("robot_head", head_pose(base, self._pan, self._tilt, self.config.robot))):
+        for name, pose in (
+            ("robot_base", base),
+            ("robot_head", head_pose(base, self._pan, self._tilt, self.config.robot)),
+        ):
             mocap = scene.model.body(name).mocapid[0]
             data.mocap_pos[mocap] = pose[:3, 3]
             data.mocap_quat[mocap] = quat_from_matrix(pose[:3, :3])
@@ -251,7 +255,7 @@ class World:
         """Turn to each segment, drive it, and turn to the final heading, at the robot's limits."""
         times = self.config.times
         heading, turning, length = float(self._base[2]), 0.0, 0.0
-        for a, b in zip(path[:-1], path[1:]):
+        for a, b in itertools.pairwise(path):
             step = b - a
             if np.linalg.norm(step) < 1e-9:
                 continue
@@ -382,11 +386,16 @@ class World:
             if distance < SEARCH_RADIUS:
                 tables.append((distance, surface))
         if not tables:
-            raise PlacementError(f"no table within {SEARCH_RADIUS} m of the base at ({base_xy[0]:.2f}, {base_xy[1]:.2f})")
+            raise PlacementError(
+                f"no table within {SEARCH_RADIUS} m of the base at ({base_xy[0]:.2f}, {base_xy[1]:.2f})"
+            )
         model = self.scene.object_models[index]
         radius = float(np.hypot(*model.extents[:2]) / 2)
-        others = [(self.object_position(i), float(np.hypot(*m.extents[:2]) / 2))
-                  for i, m in enumerate(self.scene.object_models) if i != index]
+        others = [
+            (self.object_position(i), float(np.hypot(*m.extents[:2]) / 2))
+            for i, m in enumerate(self.scene.object_models)
+            if i != index
+        ]
         for _, surface in sorted(tables, key=lambda item: item[0]):
             x0, y0, x1, y1 = surface.rect
             xs = np.arange(x0 + radius + 0.03, x1 - radius - 0.03, 0.02)
@@ -418,4 +427,3 @@ def _pose(what: str, pose) -> np.ndarray:
     if not is_rotation(pose[:3, :3], atol=1e-4):
         raise ValueError(f"{what} has a rotation part that is not a rotation matrix")
     return pose
-

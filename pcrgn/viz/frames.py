@@ -7,10 +7,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from pcrgn.geometry.frame import Frame  # noqa: E402
+from pcrgn.geometry.frame import Frame
 
 
 def depth_colours(depth: np.ndarray, max_depth: float | None = None) -> np.ndarray:
@@ -46,8 +46,15 @@ def save_frame_strip(path: Path, frame: Frame) -> Path:
         for instance, (category, name) in frame.instances.items():
             rows, cols = np.nonzero(frame.segmentation == instance)
             if len(rows) > 150 and category != "wall":
-                ax.text(cols.mean(), rows.mean(), name, fontsize=6, color="white", ha="center",
-                        bbox={"facecolor": "black", "alpha": 0.4, "pad": 1, "lw": 0})
+                ax.text(
+                    cols.mean(),
+                    rows.mean(),
+                    name,
+                    fontsize=6,
+                    color="white",
+                    ha="center",
+                    bbox={"facecolor": "black", "alpha": 0.4, "pad": 1, "lw": 0},
+                )
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -7,11 +7,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from pcrgn.geometry.grasps import GraspSet  # noqa: E402
-from pcrgn.geometry.gripper import FINGER_LENGTH  # noqa: E402
+from pcrgn.geometry.grasps import GraspSet
+from pcrgn.geometry.gripper import FINGER_LENGTH
 
 
 def gripper_lines(grasps: GraspSet) -> list[np.ndarray]:
@@ -26,13 +26,21 @@ def gripper_lines(grasps: GraspSet) -> list[np.ndarray]:
     return lines
 
 
-def save_grasp_view(path: Path, target: np.ndarray, grasps: GraspSet, scores: np.ndarray | None = None,
-                    scene: np.ndarray | None = None, title: str = "target cloud and grasps") -> Path:
+def save_grasp_view(
+    path: Path,
+    target: np.ndarray,
+    grasps: GraspSet,
+    scores: np.ndarray | None = None,
+    scene: np.ndarray | None = None,
+    title: str = "target cloud and grasps",
+) -> Path:
     """Two views (oblique and top) of the target cloud, its surroundings and the grasps."""
     fig = plt.figure(figsize=(11, 5), dpi=120)
     centre = target.mean(axis=0)
     half = float(np.ptp(target, axis=0).max()) / 2 + 0.06
-    colours = plt.get_cmap("coolwarm")(np.clip((scores if scores is not None else np.full(len(grasps), 50.0)) / 50, 0, 1))
+    colours = plt.get_cmap("coolwarm")(
+        np.clip((scores if scores is not None else np.full(len(grasps), 50.0)) / 50, 0, 1)
+    )
     for k, (elev, azim) in enumerate(((25, -60), (89, -90))):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
         if scene is not None and len(scene):

@@ -7,17 +7,26 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Circle, Rectangle
 
-from pcrgn.sim.costmap import CostMap  # noqa: E402
-from pcrgn.sim.house.spec import HouseSpec  # noqa: E402
+from pcrgn.sim.costmap import CostMap
+from pcrgn.sim.house.spec import HouseSpec
 
 FURNITURE_COLOURS = {
-    "table": "#b07a45", "bar_counter": "#7d7d85", "cabinet": "#c9a86b", "shelf": "#8f6b4a", "bed": "#8fa3c7",
-    "sofa": "#5b6d9c", "armchair": "#9c5b5b", "chair": "#a88a6a", "potted_plant": "#4f8f4f",
-    "floor_lamp": "#d8c36a", "flowers": "#d86aa3", "painting": "#444444",
+    "table": "#b07a45",
+    "bar_counter": "#7d7d85",
+    "cabinet": "#c9a86b",
+    "shelf": "#8f6b4a",
+    "bed": "#8fa3c7",
+    "sofa": "#5b6d9c",
+    "armchair": "#9c5b5b",
+    "chair": "#a88a6a",
+    "potted_plant": "#4f8f4f",
+    "floor_lamp": "#d8c36a",
+    "flowers": "#d86aa3",
+    "painting": "#444444",
 }
 
 
@@ -32,8 +41,17 @@ def draw_house(ax: plt.Axes, house: HouseSpec, costmap: CostMap | None = None, l
     for room in house.rooms:
         x0, y0, x1, y1 = room.bounds
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=0.6, ls="--", ec="#888888"))
-        ax.text((x0 + x1) / 2, (y0 + y1) / 2, room.name.replace("_", " "), ha="center", va="center",
-                fontsize=11, color="#3060a0", alpha=0.55, weight="bold")
+        ax.text(
+            (x0 + x1) / 2,
+            (y0 + y1) / 2,
+            room.name.replace("_", " "),
+            ha="center",
+            va="center",
+            fontsize=11,
+            color="#3060a0",
+            alpha=0.55,
+            weight="bold",
+        )
     for wall in house.walls:
         (cx, cy), (sx, sy) = wall.center, wall.size
         ax.add_patch(Rectangle((cx - sx / 2, cy - sy / 2), sx, sy, color="#222222"))
@@ -42,7 +60,9 @@ def draw_house(ax: plt.Axes, house: HouseSpec, costmap: CostMap | None = None, l
         colour = FURNITURE_COLOURS.get(piece.category, "#999999")
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=colour, ec="black", lw=0.5, alpha=0.85))
         if not piece.model.on_wall and piece.category != "chair":
-            ax.text((x0 + x1) / 2, (y0 + y1) / 2, piece.category.replace("_", " "), ha="center", va="center", fontsize=5)
+            ax.text(
+                (x0 + x1) / 2, (y0 + y1) / 2, piece.category.replace("_", " "), ha="center", va="center", fontsize=5
+            )
     for obj in house.objects:
         x, y, _ = obj.position
         ax.add_patch(Circle((x, y), 0.06, fc="#e03030", ec="white", lw=0.5, zorder=5))
@@ -61,8 +81,14 @@ def draw_robot(ax: plt.Axes, x: float, y: float, yaw: float, radius: float = 0.3
     ax.arrow(x, y, 0.45 * np.cos(yaw), 0.45 * np.sin(yaw), width=0.04, color="black", zorder=8)
 
 
-def save_map(path: Path, house: HouseSpec, costmap: CostMap | None = None, robot: tuple[float, float, float] | None = None,
-             trajectory: np.ndarray | None = None, title: str | None = None) -> Path:
+def save_map(
+    path: Path,
+    house: HouseSpec,
+    costmap: CostMap | None = None,
+    robot: tuple[float, float, float] | None = None,
+    trajectory: np.ndarray | None = None,
+    title: str | None = None,
+) -> Path:
     """Write the top-down map PNG to `path`."""
     fig, ax = plt.subplots(figsize=(9, 8), dpi=150)
     draw_house(ax, house, costmap)

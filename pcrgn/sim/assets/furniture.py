@@ -7,14 +7,24 @@ real-world ranges, varied per instance from the house generator's random stream.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 FURNITURE_CATEGORIES = (
-    "table", "bar_counter", "cabinet", "shelf", "bed", "sofa", "armchair", "chair",
-    "potted_plant", "floor_lamp", "flowers", "painting",
+    "table",
+    "bar_counter",
+    "cabinet",
+    "shelf",
+    "bed",
+    "sofa",
+    "armchair",
+    "chair",
+    "potted_plant",
+    "floor_lamp",
+    "flowers",
+    "painting",
 )
 """The furniture classes of MRGNC (walls aside), plus shelves as a support-surface class."""
 
@@ -174,7 +184,10 @@ def chair(rng: np.random.Generator) -> FurnitureModel:
     """A dining chair: legs, seat and back; placed at tables."""
     s, seat = rng.uniform(0.42, 0.48), rng.uniform(0.44, 0.47)
     wood = _shade(rng, (0.5, 0.35, 0.2))
-    boxes = [_box(0, 0, seat - 0.02, s / 2, s / 2, 0.02, wood), _box(0, s / 2 - 0.02, seat + 0.22, s / 2, 0.02, 0.22, wood)]
+    boxes = [
+        _box(0, 0, seat - 0.02, s / 2, s / 2, 0.02, wood),
+        _box(0, s / 2 - 0.02, seat + 0.22, s / 2, 0.02, 0.22, wood),
+    ]
     boxes += _legs(s, s, seat - 0.04, 0.04, wood)
     return FurnitureModel("chair", (s, s), tuple(boxes), against_wall=False)
 
@@ -183,7 +196,10 @@ def potted_plant(rng: np.random.Generator) -> FurnitureModel:
     """A pot with a block of foliage."""
     s, h = rng.uniform(0.3, 0.45), rng.uniform(0.8, 1.3)
     pot, leaves = _shade(rng, (0.6, 0.35, 0.25)), _shade(rng, (0.2, 0.5, 0.2), 0.1)
-    boxes = (_box(0, 0, 0.15, s / 3, s / 3, 0.15, pot), _box(0, 0, 0.3 + (h - 0.3) / 2, s / 2, s / 2, (h - 0.3) / 2, leaves))
+    boxes = (
+        _box(0, 0, 0.15, s / 3, s / 3, 0.15, pot),
+        _box(0, 0, 0.3 + (h - 0.3) / 2, s / 2, s / 2, (h - 0.3) / 2, leaves),
+    )
     return FurnitureModel("potted_plant", (s, s), boxes)
 
 
@@ -216,9 +232,18 @@ def painting(rng: np.random.Generator) -> FurnitureModel:
 
 
 FURNITURE_BUILDERS: dict[str, Callable[[np.random.Generator], FurnitureModel]] = {
-    "table": table, "bar_counter": bar_counter, "cabinet": cabinet, "shelf": shelf, "bed": bed,
-    "sofa": sofa, "armchair": armchair, "chair": chair, "potted_plant": potted_plant,
-    "floor_lamp": floor_lamp, "flowers": flowers, "painting": painting,
+    "table": table,
+    "bar_counter": bar_counter,
+    "cabinet": cabinet,
+    "shelf": shelf,
+    "bed": bed,
+    "sofa": sofa,
+    "armchair": armchair,
+    "chair": chair,
+    "potted_plant": potted_plant,
+    "floor_lamp": floor_lamp,
+    "flowers": flowers,
+    "painting": painting,
 }
 
 

@@ -5,11 +5,12 @@
 the mesh MuJoCo collides, the mesh rendered and the surface the grasp scorer samples
 (``ObjectModel.surface_points``) are one and the same shape.
 """
+
 from __future__ import annotations
 
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 from scipy.spatial import ConvexHull
@@ -35,9 +36,28 @@ from .shapes import (
     transformed,
 )
 
-CATEGORIES = ("crackers_box", "sugar_box", "can", "mustard_bottle", "spam_tin", "banana",
-              "bowl", "mug", "drill", "scissors", "strawberry", "apple", "lemon", "peach",
-              "pear", "orange", "plum", "screwdriver", "ball", "toy")
+CATEGORIES = (
+    "crackers_box",
+    "sugar_box",
+    "can",
+    "mustard_bottle",
+    "spam_tin",
+    "banana",
+    "bowl",
+    "mug",
+    "drill",
+    "scissors",
+    "strawberry",
+    "apple",
+    "lemon",
+    "peach",
+    "pear",
+    "orange",
+    "plum",
+    "screwdriver",
+    "ball",
+    "toy",
+)
 
 GRASP_PART_PREFIXES = ("handle", "rim")  # parts a gripper may pinch instead of the whole body
 Named = list[tuple[str, ConvexPart]]
@@ -74,8 +94,7 @@ class ObjectModel:
         """
         key = float(spacing)
         if key not in self._surface_cache:
-            rng = np.random.default_rng(
-                [zlib.crc32(self.category.encode()), self.seed, int(round(key * 1e9))])
+            rng = np.random.default_rng([zlib.crc32(self.category.encode()), self.seed, round(key * 1e9)])
             pts, nrm = sample_union_surface(self.parts, key, rng)
             pts.flags.writeable = False
             nrm.flags.writeable = False
@@ -98,15 +117,17 @@ def center_of_mass(model: ObjectModel) -> np.ndarray:
 def _min_width_2d(xy: np.ndarray) -> float:
     """Smallest caliper width of a planar point set (rotating calipers on its hull)."""
     hull = ConvexHull(xy)
-    return float((-(xy[hull.vertices] @ hull.equations[:, :2].T + hull.equations[:, 2]))
-                 .max(axis=0).min())
+    return float((-(xy[hull.vertices] @ hull.equations[:, :2].T + hull.equations[:, 2])).max(axis=0).min())
 
 
 def grasp_width(model: ObjectModel) -> float:
     """Narrowest horizontal width a parallel gripper can close on (whole body or handle/rim)."""
     widths = [_min_width_2d(np.vstack([p.vertices[:, :2] for p in model.parts]))]
-    widths += [_min_width_2d(p.vertices[:, :2]) for p, n in zip(model.parts, model.part_names)
-               if n.startswith(GRASP_PART_PREFIXES)]
+    widths += [
+        _min_width_2d(p.vertices[:, :2])
+        for p, n in zip(model.parts, model.part_names)
+        if n.startswith(GRASP_PART_PREFIXES)
+    ]
     return min(widths)
 
 
@@ -129,8 +150,15 @@ def _pick(rng: np.random.Generator, palette: list[tuple[float, float, float]]) -
     return _col(rng, palette[int(rng.integers(len(palette)))])
 
 
-_PALETTE = [(0.8, 0.12, 0.12), (0.15, 0.35, 0.75), (0.15, 0.6, 0.25), (0.92, 0.78, 0.1),
-            (0.93, 0.9, 0.85), (0.55, 0.2, 0.6), (0.95, 0.5, 0.1)]
+_PALETTE = [
+    (0.8, 0.12, 0.12),
+    (0.15, 0.35, 0.75),
+    (0.15, 0.6, 0.25),
+    (0.92, 0.78, 0.1),
+    (0.93, 0.9, 0.85),
+    (0.55, 0.2, 0.6),
+    (0.95, 0.5, 0.1),
+]
 _SILVER = (0.75, 0.75, 0.78)
 _BROWN = (0.4, 0.27, 0.12)
 _LYING = rot_y(np.pi / 2)  # lathe axis z -> +x; the lathe's +x direction points down
@@ -143,8 +171,9 @@ def _named(prefix: str, parts: list[ConvexPart]) -> Named:
     return [(f"{prefix}_{k}", p) for k, p in enumerate(parts)]
 
 
-def _fruit(r: float, h: float, rgba: RGBA, theta_b: float = 0.35, theta_t: float = 0.35,
-           rings: int = 7, segments: int = 24) -> list[ConvexPart]:
+def _fruit(
+    r: float, h: float, rgba: RGBA, theta_b: float = 0.35, theta_t: float = 0.35, rings: int = 7, segments: int = 24
+) -> list[ConvexPart]:
     """Round fruit body: revolved half-ellipse with a small flat bottom (rests stably)."""
     th = np.linspace(theta_b, np.pi - theta_t, rings)
     return lathe(list(zip(r * np.sin(th), 0.5 * h * (1.0 - np.cos(th)))), rgba, segments)
@@ -177,11 +206,16 @@ def _can(rng: np.random.Generator, s: float) -> Named:
 
 def _mustard_bottle(rng: np.random.Generator, s: float) -> Named:
     k, ecc = s * _j(rng), 0.6 * _j(rng)
-    body = lathe([(0.044 * k, 0.0), (0.047 * k, 0.01 * k), (0.047 * k, 0.11 * k),
-                  (0.038 * k, 0.135 * k), (0.02 * k, 0.15 * k)],
-                 _col(rng, (0.95, 0.8, 0.05)), scale_xy=(1.0, ecc))
-    cap = lathe([(0.016 * k, 0.145 * k), (0.016 * k, 0.172 * k), (0.008 * k, 0.178 * k),
-                 (0.004 * k, 0.19 * k)], _col(rng, (0.85, 0.62, 0.05)), segments=16)
+    body = lathe(
+        [(0.044 * k, 0.0), (0.047 * k, 0.01 * k), (0.047 * k, 0.11 * k), (0.038 * k, 0.135 * k), (0.02 * k, 0.15 * k)],
+        _col(rng, (0.95, 0.8, 0.05)),
+        scale_xy=(1.0, ecc),
+    )
+    cap = lathe(
+        [(0.016 * k, 0.145 * k), (0.016 * k, 0.172 * k), (0.008 * k, 0.178 * k), (0.004 * k, 0.19 * k)],
+        _col(rng, (0.85, 0.62, 0.05)),
+        segments=16,
+    )
     return _named("body", body) + _named("cap", cap)
 
 
@@ -207,9 +241,13 @@ def _banana(rng: np.random.Generator, s: float) -> Named:
     body = loft(secs, [yellow] * 9 + [tip])
     c0, radial0, tangent0 = frames[0]
     rs = 0.0045 * s
-    stem = loft([section(c0 + 0.004 * tangent0, radial0, (0, 0, 1), rs, rs, 8),
-                 section(c0 - 0.018 * s * tangent0, radial0, (0, 0, 1), rs, rs, 8)],
-                [_col(rng, _BROWN)])
+    stem = loft(
+        [
+            section(c0 + 0.004 * tangent0, radial0, (0, 0, 1), rs, rs, 8),
+            section(c0 - 0.018 * s * tangent0, radial0, (0, 0, 1), rs, rs, 8),
+        ],
+        [_col(rng, _BROWN)],
+    )
     return _named("body", body) + _named("stem", stem)
 
 
@@ -250,38 +288,41 @@ def _drill(rng: np.random.Generator, s: float) -> Named:
     chuck = lathe([(0.019 * k, 0.07 * k), (0.0125 * k, 0.11 * k)], dark, 16)
     y_axis = (0.0, 0.05 * k, 0.0)
     yaw = -0.22 * _j(rng, 0.2)
-    return [("motor", transformed(motor[0], _LYING, y_axis)),
-            ("chuck", transformed(chuck[0], _LYING, y_axis)),
-            ("handle", box((0.042 * k, 0.1 * k, 0.036 * k), dark, (-0.012 * k, -0.012 * k, 0),
-                           yaw)),
-            ("trigger", box((0.012 * k, 0.02 * k, 0.014 * k), _col(rng, (0.6, 0.1, 0.1)),
-                            (0.016 * k, 0.012 * k, 0.0))),
-            ("battery", box((0.085 * k, 0.045 * k, 2 * rm), body, (-0.02 * k, -0.075 * k, 0)))]
+    return [
+        ("motor", transformed(motor[0], _LYING, y_axis)),
+        ("chuck", transformed(chuck[0], _LYING, y_axis)),
+        ("handle", box((0.042 * k, 0.1 * k, 0.036 * k), dark, (-0.012 * k, -0.012 * k, 0), yaw)),
+        ("trigger", box((0.012 * k, 0.02 * k, 0.014 * k), _col(rng, (0.6, 0.1, 0.1)), (0.016 * k, 0.012 * k, 0.0))),
+        ("battery", box((0.085 * k, 0.045 * k, 2 * rm), body, (-0.02 * k, -0.075 * k, 0))),
+    ]
 
 
 def _scissors(rng: np.random.Generator, s: float) -> Named:
     """Scissors lying flat, slightly open: steel blades, plastic finger rings."""
     k, steel, grip = s * _j(rng), _col(rng, _SILVER), _pick(rng, _PALETTE)
-    blade = np.array([[-0.012, -0.006], [0.02, -0.008], [0.1, -0.002], [0.105, 0.0],
-                      [0.02, 0.006], [-0.012, 0.006]]) * k
+    blade = (
+        np.array([[-0.012, -0.006], [0.02, -0.008], [0.1, -0.002], [0.105, 0.0], [0.02, 0.006], [-0.012, 0.006]]) * k
+    )
     open_ = rng.uniform(0.04, 0.1)
     out: Named = []
     for side in (-1, 1):
         poly = blade @ rot_z(side * open_)[:2, :2].T
         out.append((f"blade_{(side + 1) // 2}", prism(poly, 0.0, 0.004 * k, steel)))
-    out.append(("pivot", lathe([(0.005 * k, 0.0), (0.005 * k, 0.006 * k)],
-                               _col(rng, (0.3, 0.3, 0.32)), 12)[0]))
+    out.append(("pivot", lathe([(0.005 * k, 0.0), (0.005 * k, 0.006 * k)], _col(rng, (0.3, 0.3, 0.32)), 12)[0]))
     cx, a_in, b_in, a_out, b_out = -0.06 * k, 0.016 * k, 0.008 * k, 0.022 * k, 0.014 * k
     ang = np.linspace(0.0, 2 * np.pi, 9)
     for side in (-1, 1):
         cy = side * 0.02 * k
         inner = np.column_stack([cx + a_in * np.cos(ang), cy + b_in * np.sin(ang)])
         outer = np.column_stack([cx + a_out * np.cos(ang), cy + b_out * np.sin(ang)])
-        segs = [prism(np.vstack([inner[i:i + 2], outer[i:i + 2]]), 0.0, 0.008 * k, grip)
-                for i in range(8)]
+        segs = [prism(np.vstack([inner[i : i + 2], outer[i : i + 2]]), 0.0, 0.008 * k, grip) for i in range(8)]
         out += _named(f"ring{(side + 1) // 2}", segs)
-        shank = [[-0.004 * k, -0.004 * k], [-0.004 * k, 0.004 * k],
-                 [cx + 0.8 * a_out, cy - 0.005 * k], [cx + 0.8 * a_out, cy + 0.005 * k]]
+        shank = [
+            [-0.004 * k, -0.004 * k],
+            [-0.004 * k, 0.004 * k],
+            [cx + 0.8 * a_out, cy - 0.005 * k],
+            [cx + 0.8 * a_out, cy + 0.005 * k],
+        ]
         out.append((f"shank{(side + 1) // 2}", prism(shank, 0.0, 0.006 * k, grip)))
     return out
 
@@ -289,72 +330,86 @@ def _scissors(rng: np.random.Generator, s: float) -> Named:
 def _strawberry(rng: np.random.Generator, s: float) -> Named:
     """Strawberry resting on its green calyx, tip up."""
     k = s * _j(rng)
-    calyx = prism(ring(0.0195 * k, 0.0195 * k, 0.0, 10)[:, :2], 0.0, 0.003 * k,
-                  _col(rng, (0.2, 0.55, 0.15)))
-    body = lathe([(0.0175 * k, 0.003 * k), (0.017 * k, 0.015 * k), (0.012 * k, 0.033 * k),
-                  (0.002 * k, 0.046 * k)], _col(rng, (0.85, 0.1, 0.15)))
+    calyx = prism(ring(0.0195 * k, 0.0195 * k, 0.0, 10)[:, :2], 0.0, 0.003 * k, _col(rng, (0.2, 0.55, 0.15)))
+    body = lathe(
+        [(0.0175 * k, 0.003 * k), (0.017 * k, 0.015 * k), (0.012 * k, 0.033 * k), (0.002 * k, 0.046 * k)],
+        _col(rng, (0.85, 0.1, 0.15)),
+    )
     return [("calyx", calyx)] + _named("body", body)
 
 
 def _apple(rng: np.random.Generator, s: float) -> Named:
     r, h = 0.037 * s * _j(rng), 0.07 * s * _j(rng)
     body = _fruit(r, h, _col(rng, (0.75, 0.1, 0.1)), theta_t=0.45)
-    return _named("body", body) + _named("stem", _stem(h - 0.005, 0.015 * s, 0.0025,
-                                                      _col(rng, _BROWN)))
+    return _named("body", body) + _named("stem", _stem(h - 0.005, 0.015 * s, 0.0025, _col(rng, _BROWN)))
 
 
 def _lemon(rng: np.random.Generator, s: float) -> Named:
     """Lemon lying on its side (axis along x) with pointed ends."""
     r, length, n = 0.027 * s * _j(rng), 0.068 * s * _j(rng), 16
     th = np.array([0.3, 0.75, 1.2, np.pi - 1.2, np.pi - 0.75, np.pi - 0.3])  # flat middle
-    prof = ([(0.0035 * s, -0.004 * s)] + list(zip(r * np.sin(th), 0.5 * length * (1 - np.cos(th))))
-            + [(0.0035 * s, length + 0.004 * s)])
+    prof = (
+        [(0.0035 * s, -0.004 * s)]
+        + list(zip(r * np.sin(th), 0.5 * length * (1 - np.cos(th))))
+        + [(0.0035 * s, length + 0.004 * s)]
+    )
     parts = lathe(prof, _col(rng, (0.98, 0.88, 0.15)), n, phase=np.pi / n)
     return _named("body", [transformed(p, _LYING) for p in parts])
 
 
 def _peach(rng: np.random.Generator, s: float) -> Named:
-    return _named("body", _fruit(0.03 * s * _j(rng), 0.058 * s * _j(rng),
-                                 _col(rng, (0.98, 0.6, 0.35))))
+    return _named("body", _fruit(0.03 * s * _j(rng), 0.058 * s * _j(rng), _col(rng, (0.98, 0.6, 0.35))))
 
 
 def _pear(rng: np.random.Generator, s: float) -> Named:
     k = s * _j(rng)
-    prof = np.array([(0.012, 0.0), (0.026, 0.008), (0.033, 0.025), (0.031, 0.04),
-                     (0.022, 0.055), (0.016, 0.068), (0.013, 0.08), (0.007, 0.09)]) * k
+    prof = (
+        np.array(
+            [
+                (0.012, 0.0),
+                (0.026, 0.008),
+                (0.033, 0.025),
+                (0.031, 0.04),
+                (0.022, 0.055),
+                (0.016, 0.068),
+                (0.013, 0.08),
+                (0.007, 0.09),
+            ]
+        )
+        * k
+    )
     prof[:, 0] *= _j(rng)
     body = lathe(prof, _col(rng, (0.65, 0.75, 0.2)))
-    return _named("body", body) + _named("stem", _stem(0.088 * k, 0.014 * s, 0.002,
-                                                      _col(rng, _BROWN)))
+    return _named("body", body) + _named("stem", _stem(0.088 * k, 0.014 * s, 0.002, _col(rng, _BROWN)))
 
 
 def _orange(rng: np.random.Generator, s: float) -> Named:
-    return _named("body", _fruit(0.036 * s * _j(rng), 0.068 * s * _j(rng),
-                                 _col(rng, (1.0, 0.55, 0.05))))
+    return _named("body", _fruit(0.036 * s * _j(rng), 0.068 * s * _j(rng), _col(rng, (1.0, 0.55, 0.05))))
 
 
 def _plum(rng: np.random.Generator, s: float) -> Named:
-    return _named("body", _fruit(0.025 * s * _j(rng), 0.05 * s * _j(rng),
-                                 _col(rng, (0.45, 0.1, 0.35))))
+    return _named("body", _fruit(0.025 * s * _j(rng), 0.05 * s * _j(rng), _col(rng, (0.45, 0.1, 0.35))))
 
 
 def _screwdriver(rng: np.random.Generator, s: float) -> Named:
     """Screwdriver lying along x on a flat of its hexagonal (anti-roll) handle."""
     k, rh = s * _j(rng), 0.016 * s * _j(rng)
-    handle = lathe([(0.7 * rh, 0.0), (rh, 0.008 * k), (rh, 0.08 * k), (0.75 * rh, 0.095 * k)],
-                   _pick(rng, _PALETTE), 6, phase=np.pi / 6)
+    handle = lathe(
+        [(0.7 * rh, 0.0), (rh, 0.008 * k), (rh, 0.08 * k), (0.75 * rh, 0.095 * k)],
+        _pick(rng, _PALETTE),
+        6,
+        phase=np.pi / 6,
+    )
     steel = _col(rng, _SILVER)
     shaft = lathe([(0.0035 * k, 0.09 * k), (0.0035 * k, 0.2 * k)], steel, 12)
     tip = rect_section((0, 0, 0.212 * k), (1, 0, 0), (0, 1, 0), 0.0006 * k, 0.003 * k)
     blade = loft([ring(0.0035 * k, 0.0035 * k, 0.2 * k, 12), tip], [steel])
-    return [(n, transformed(p[0], _LYING)) for n, p in
-            (("handle", handle), ("shaft", shaft), ("tip", blade))]
+    return [(n, transformed(p[0], _LYING)) for n, p in (("handle", handle), ("shaft", shaft), ("tip", blade))]
 
 
 def _ball(rng: np.random.Generator, s: float) -> Named:
     r = 0.0335 * s * _j(rng, 0.02)
-    return _named("body", _fruit(r, 2 * r, _col(rng, (0.8, 0.9, 0.2)), theta_b=0.3,
-                                 theta_t=0.15, rings=9, segments=20))
+    return _named("body", _fruit(r, 2 * r, _col(rng, (0.8, 0.9, 0.2)), theta_b=0.3, theta_t=0.15, rings=9, segments=20))
 
 
 def _toy(rng: np.random.Generator, s: float) -> Named:
@@ -364,28 +419,39 @@ def _toy(rng: np.random.Generator, s: float) -> Named:
     cols = [_col(rng, _PALETTE[i]) for i in rng.permutation(len(_PALETTE))[:3]]
     z0 = 0.9 * wr
     cabin_lo = [[x, y, z0 + height] for x in (-0.03 * k, 0.02 * k) for y in (-0.022 * k, 0.022 * k)]
-    cabin_hi = [[x, y, z0 + height + 0.018 * k] for x in (-0.02 * k, 0.01 * k)
-                for y in (-0.02 * k, 0.02 * k)]
-    out: Named = [("body", box((length, width, height), cols[0], (0, 0, z0 + height / 2))),
-                  ("cabin", hull_part(cabin_lo + cabin_hi, cols[1])),
-                  ("light", box((0.008 * k, 0.012 * k, 0.006 * k), cols[2],
-                                (-0.005 * k, 0, z0 + height + 0.021 * k)))]
+    cabin_hi = [[x, y, z0 + height + 0.018 * k] for x in (-0.02 * k, 0.01 * k) for y in (-0.02 * k, 0.02 * k)]
+    out: Named = [
+        ("body", box((length, width, height), cols[0], (0, 0, z0 + height / 2))),
+        ("cabin", hull_part(cabin_lo + cabin_hi, cols[1])),
+        ("light", box((0.008 * k, 0.012 * k, 0.006 * k), cols[2], (-0.005 * k, 0, z0 + height + 0.021 * k))),
+    ]
     wheel = lathe([(wr, -ww / 2), (wr, ww / 2)], _col(rng, (0.1, 0.1, 0.1)), 16)[0]
     wheel = transformed(wheel, np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]]))
-    for i, (x, y) in enumerate([(sx * 0.032 * k, sy * 0.022 * k)
-                                for sx in (-1, 1) for sy in (-1, 1)]):
+    for i, (x, y) in enumerate([(sx * 0.032 * k, sy * 0.022 * k) for sx in (-1, 1) for sy in (-1, 1)]):
         out.append((f"wheel_{i}", transformed(wheel, None, (x, y, wr))))
     return out
 
 
 _REGISTRY: dict[str, tuple[Builder, float]] = {  # category -> (builder, nominal mass kg)
-    "crackers_box": (_crackers_box, 0.411), "sugar_box": (_sugar_box, 0.514),
-    "can": (_can, 0.349), "mustard_bottle": (_mustard_bottle, 0.603),
-    "spam_tin": (_spam_tin, 0.370), "banana": (_banana, 0.066), "bowl": (_bowl, 0.147),
-    "mug": (_mug, 0.118), "drill": (_drill, 0.895), "scissors": (_scissors, 0.082),
-    "strawberry": (_strawberry, 0.018), "apple": (_apple, 0.12), "lemon": (_lemon, 0.06),
-    "peach": (_peach, 0.10), "pear": (_pear, 0.12), "orange": (_orange, 0.14),
-    "plum": (_plum, 0.03), "screwdriver": (_screwdriver, 0.098), "ball": (_ball, 0.058),
+    "crackers_box": (_crackers_box, 0.411),
+    "sugar_box": (_sugar_box, 0.514),
+    "can": (_can, 0.349),
+    "mustard_bottle": (_mustard_bottle, 0.603),
+    "spam_tin": (_spam_tin, 0.370),
+    "banana": (_banana, 0.066),
+    "bowl": (_bowl, 0.147),
+    "mug": (_mug, 0.118),
+    "drill": (_drill, 0.895),
+    "scissors": (_scissors, 0.082),
+    "strawberry": (_strawberry, 0.018),
+    "apple": (_apple, 0.12),
+    "lemon": (_lemon, 0.06),
+    "peach": (_peach, 0.10),
+    "pear": (_pear, 0.12),
+    "orange": (_orange, 0.14),
+    "plum": (_plum, 0.03),
+    "screwdriver": (_screwdriver, 0.098),
+    "ball": (_ball, 0.058),
     "toy": (_toy, 0.10),
 }
 assert tuple(_REGISTRY) == CATEGORIES

@@ -4,11 +4,12 @@ Every part is the convex hull of a point set, because MuJoCo collides a mesh
 as its convex hull: building concave objects from convex pieces keeps the
 rendered, collided and grasp-scored shapes identical.
 """
+
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Sequence
 
 import numpy as np
 from scipy.spatial import ConvexHull
@@ -49,8 +50,9 @@ def hull_part(points: np.ndarray | Sequence, rgba: RGBA) -> ConvexPart:
     return ConvexPart(verts, faces, tuple(float(c) for c in rgba))
 
 
-def transformed(part: ConvexPart, rotation: np.ndarray | None = None,
-                translation: Sequence[float] = (0.0, 0.0, 0.0)) -> ConvexPart:
+def transformed(
+    part: ConvexPart, rotation: np.ndarray | None = None, translation: Sequence[float] = (0.0, 0.0, 0.0)
+) -> ConvexPart:
     """Rigidly move a part (a proper rotation keeps the face winding outward)."""
     verts = part.vertices if rotation is None else part.vertices @ np.asarray(rotation).T
     verts = verts + np.asarray(translation, dtype=np.float64)
@@ -87,8 +89,7 @@ def ring(rx: float, ry: float, z: float, n: int, phase: float = 0.0) -> np.ndarr
     return np.column_stack([rx * np.cos(a), ry * np.sin(a), np.full(n, z)])
 
 
-def box(size: Sequence[float], rgba: RGBA, center: Sequence[float] = (0, 0, 0),
-        yaw: float = 0.0) -> ConvexPart:
+def box(size: Sequence[float], rgba: RGBA, center: Sequence[float] = (0, 0, 0), yaw: float = 0.0) -> ConvexPart:
     """Axis-aligned (then yawed about z) box of full ``size`` centred at ``center``."""
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     pts = corners * (np.asarray(size, float) / 2.0) @ rot_z(yaw).T + np.asarray(center, float)
@@ -113,8 +114,13 @@ def rounded_rect(width: float, depth: float, radius: float, n_corner: int = 4) -
     return np.vstack(pts)
 
 
-def lathe(profile: Sequence[tuple[float, float]], rgba: RGBA, segments: int = 24,
-          scale_xy: tuple[float, float] = (1.0, 1.0), phase: float = 0.0) -> list[ConvexPart]:
+def lathe(
+    profile: Sequence[tuple[float, float]],
+    rgba: RGBA,
+    segments: int = 24,
+    scale_xy: tuple[float, float] = (1.0, 1.0),
+    phase: float = 0.0,
+) -> list[ConvexPart]:
     """Solid of revolution of a (radius, z) profile about the z axis, z strictly increasing.
 
     The profile is split into maximal runs where the radius is a concave function of z;
@@ -134,33 +140,32 @@ def lathe(profile: Sequence[tuple[float, float]], rgba: RGBA, segments: int = 24
     sx, sy = scale_xy
     parts = []
     for a, b in runs:
-        rings = [ring(r * sx, r * sy, z, segments, phase) for r, z in prof[a:b + 1]]
+        rings = [ring(r * sx, r * sy, z, segments, phase) for r, z in prof[a : b + 1]]
         parts.append(hull_part(np.vstack(rings), rgba))
     return parts
 
 
-def section(center: Sequence[float], u: Sequence[float], v: Sequence[float],
-            a: float, b: float, n: int, phase: float = 0.0) -> np.ndarray:
+def section(
+    center: Sequence[float], u: Sequence[float], v: Sequence[float], a: float, b: float, n: int, phase: float = 0.0
+) -> np.ndarray:
     """(n, 3) points of an ellipse with semi-axes a along u and b along v around center."""
     ang = phase + 2.0 * np.pi * np.arange(n) / n
-    return (np.asarray(center, float) + np.outer(a * np.cos(ang), u)
-            + np.outer(b * np.sin(ang), v))
+    return np.asarray(center, float) + np.outer(a * np.cos(ang), u) + np.outer(b * np.sin(ang), v)
 
 
-def rect_section(center: Sequence[float], u: Sequence[float], v: Sequence[float],
-                 a: float, b: float) -> np.ndarray:
+def rect_section(center: Sequence[float], u: Sequence[float], v: Sequence[float], a: float, b: float) -> np.ndarray:
     """(4, 3) corners of a rectangle with half-sizes a along u and b along v."""
     return section(center, u, v, a * np.sqrt(2.0), b * np.sqrt(2.0), 4, np.pi / 4)
 
 
 def loft(sections: Sequence[np.ndarray], rgbas: Sequence[RGBA]) -> list[ConvexPart]:
     """Chain of convex hulls between consecutive cross-sections (arcs, handles)."""
-    return [hull_part(np.vstack([s0, s1]), c)
-            for s0, s1, c in zip(sections[:-1], sections[1:], rgbas)]
+    return [hull_part(np.vstack([s0, s1]), c) for s0, s1, c in zip(sections[:-1], sections[1:], rgbas)]
 
 
-def annular_wedges(r_in: Sequence[float], r_out: Sequence[float], zs: Sequence[float],
-                   sectors: int, rgba: RGBA, phase: float = 0.0) -> list[list[ConvexPart]]:
+def annular_wedges(
+    r_in: Sequence[float], r_out: Sequence[float], zs: Sequence[float], sectors: int, rgba: RGBA, phase: float = 0.0
+) -> list[list[ConvexPart]]:
     """Thick wall of revolution split into convex wedges, one list per height band.
 
     Band k spans zs[k]..zs[k+1] with inner/outer radii r_in[k], r_out[k] at its levels;
@@ -208,8 +213,7 @@ def mesh_centroid(part: ConvexPart) -> np.ndarray:
 def mesh_area(part: ConvexPart) -> float:
     """Surface area (m^2) of a part."""
     tri = part.vertices[part.faces]
-    return float(0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
-                                      axis=1).sum())
+    return float(0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum())
 
 
 def signed_distances(points: np.ndarray, part: ConvexPart) -> np.ndarray:
@@ -221,14 +225,13 @@ def signed_distances(points: np.ndarray, part: ConvexPart) -> np.ndarray:
 # ----------------------------------------------------------------------------- surface sampling
 
 
-def _sample_part(part: ConvexPart, spacing: float,
-                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def _sample_part(part: ConvexPart, spacing: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Area-uniform points on one part's hull with their face normals."""
     tri = part.vertices[part.faces]
     e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
     cross = np.cross(e1, e2)
     dbl = np.linalg.norm(cross, axis=1)
-    n = int(round(0.5 * dbl.sum() / spacing**2))
+    n = round(0.5 * dbl.sum() / spacing**2)
     f = rng.choice(len(dbl), size=n, p=dbl / dbl.sum())
     u, v = rng.random((2, n))
     over = u + v > 1.0
@@ -237,8 +240,9 @@ def _sample_part(part: ConvexPart, spacing: float,
     return pts, cross[f] / dbl[f, None]
 
 
-def sample_union_surface(parts: Sequence[ConvexPart], spacing: float, rng: np.random.Generator,
-                         tol: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+def sample_union_surface(
+    parts: Sequence[ConvexPart], spacing: float, rng: np.random.Generator, tol: float = 1e-6
+) -> tuple[np.ndarray, np.ndarray]:
     """Points (N, 3) and outward unit normals (N, 3) on the surface of a union of parts.
 
     Each part is sampled at one point per spacing^2; a point is dropped when it lies inside

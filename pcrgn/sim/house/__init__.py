@@ -3,4 +3,4 @@
 from pcrgn.sim.house.generate import house
 from pcrgn.sim.house.spec import ROOM_TYPES, HouseSpec
 
-__all__ = ["house", "HouseSpec", "ROOM_TYPES"]
+__all__ = ["ROOM_TYPES", "HouseSpec", "house"]

@@ -23,10 +23,41 @@ WALL_GAP = 0.02
 """Gap between a wall piece's back and the wall (m)."""
 
 ROOM_CONTENTS: dict[str, tuple[tuple[str, int, int], ...]] = {
-    "kitchen": (("bar_counter", 1, 2), ("table", 1, 1), ("cabinet", 1, 2), ("shelf", 0, 1), ("potted_plant", 0, 1), ("painting", 0, 1)),
-    "bedroom": (("bed", 1, 1), ("cabinet", 1, 2), ("table", 1, 1), ("shelf", 0, 1), ("floor_lamp", 0, 1), ("painting", 0, 2)),
-    "living_room": (("sofa", 1, 1), ("table", 1, 1), ("cabinet", 0, 1), ("shelf", 0, 1), ("armchair", 0, 2), ("floor_lamp", 0, 1), ("potted_plant", 0, 1), ("painting", 0, 2)),
-    "parlor": (("table", 1, 2), ("sofa", 0, 1), ("armchair", 1, 2), ("cabinet", 0, 1), ("flowers", 0, 1), ("potted_plant", 0, 1), ("painting", 0, 2)),
+    "kitchen": (
+        ("bar_counter", 1, 2),
+        ("table", 1, 1),
+        ("cabinet", 1, 2),
+        ("shelf", 0, 1),
+        ("potted_plant", 0, 1),
+        ("painting", 0, 1),
+    ),
+    "bedroom": (
+        ("bed", 1, 1),
+        ("cabinet", 1, 2),
+        ("table", 1, 1),
+        ("shelf", 0, 1),
+        ("floor_lamp", 0, 1),
+        ("painting", 0, 2),
+    ),
+    "living_room": (
+        ("sofa", 1, 1),
+        ("table", 1, 1),
+        ("cabinet", 0, 1),
+        ("shelf", 0, 1),
+        ("armchair", 0, 2),
+        ("floor_lamp", 0, 1),
+        ("potted_plant", 0, 1),
+        ("painting", 0, 2),
+    ),
+    "parlor": (
+        ("table", 1, 2),
+        ("sofa", 0, 1),
+        ("armchair", 1, 2),
+        ("cabinet", 0, 1),
+        ("flowers", 0, 1),
+        ("potted_plant", 0, 1),
+        ("painting", 0, 2),
+    ),
 }
 """Per room type: (furniture category, fewest, most). Every room has a table, so any room can
 be the placement goal."""
@@ -56,7 +87,9 @@ def furnish_room(room: Room, doorways: tuple[Doorway, ...], rng: np.random.Gener
     return placed
 
 
-def _place_one(category: str, room: Room, placed: list[PlacedFurniture], keep_out: list[Rect], rng: np.random.Generator) -> list[PlacedFurniture] | None:
+def _place_one(
+    category: str, room: Room, placed: list[PlacedFurniture], keep_out: list[Rect], rng: np.random.Generator
+) -> list[PlacedFurniture] | None:
     model = make_furniture(category, rng)
     for _ in range(TRIES):
         if model.on_wall:
@@ -117,8 +150,12 @@ def _chairs_around(table: PlacedFurniture, rng: np.random.Generator) -> list[Pla
     for side in rng.permutation(4)[: int(rng.integers(1, 5))]:
         chair = make_furniture("chair", rng)
         c = chair.footprint[0]
-        offset = {0: (0.0, -sy / 2 - c / 2 + 0.12), 1: (0.0, sy / 2 + c / 2 - 0.12),
-                  2: (-sx / 2 - c / 2 + 0.12, 0.0), 3: (sx / 2 + c / 2 - 0.12, 0.0)}[int(side)]
+        offset = {
+            0: (0.0, -sy / 2 - c / 2 + 0.12),
+            1: (0.0, sy / 2 + c / 2 - 0.12),
+            2: (-sx / 2 - c / 2 + 0.12, 0.0),
+            3: (sx / 2 + c / 2 - 0.12, 0.0),
+        }[int(side)]
         # The chair's back (+y local) faces away from the table.
         turns = {0: 2, 1: 0, 2: 1, 3: 3}[int(side)]
         chairs.append(PlacedFurniture(chair, table.room, table.to_world(*offset), (table.quarter_turns + turns) % 4))

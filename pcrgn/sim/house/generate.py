@@ -73,4 +73,3 @@ def _connected_floor(costmap: CostMap, layout) -> np.ndarray | None:
         if reachable[r0 : r1 + 1, c0 : c1 + 1].sum() * costmap.resolution**2 < 2.0:
             return None
     return reachable
-

@@ -62,8 +62,12 @@ def make_layout(rng: np.random.Generator) -> Layout:
 
     walls = _outer_walls(width, depth)
     walls += _wall_line("y", split_x, 0.0, depth, [d for d in doorways if d.wall_axis == "y"])
-    walls += _wall_line("x", split_left, 0.0, split_x, [d for d in doorways if d.wall_axis == "x" and d.center[0] < split_x])
-    walls += _wall_line("x", split_right, split_x, width, [d for d in doorways if d.wall_axis == "x" and d.center[0] > split_x])
+    walls += _wall_line(
+        "x", split_left, 0.0, split_x, [d for d in doorways if d.wall_axis == "x" and d.center[0] < split_x]
+    )
+    walls += _wall_line(
+        "x", split_right, split_x, width, [d for d in doorways if d.wall_axis == "x" and d.center[0] > split_x]
+    )
     return Layout((0.0, 0.0, width, depth), rooms, tuple(walls), tuple(doorways))
 
 

@@ -7,7 +7,7 @@ robot can stand within the search distance of it (checked on the house's cost ma
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -75,8 +75,15 @@ def _place_object(category, seed, room, furniture, surfaces, reachable, rng, tak
         if not reachable(x, y, z):
             continue
         discs.append((x, y, radius))
-        return ObjectPlacement(category, seed, room.name, surface.furniture_index, surface.surface_index,
-                               (float(x), float(y), float(z)), float(rng.uniform(-np.pi, np.pi)))
+        return ObjectPlacement(
+            category,
+            seed,
+            room.name,
+            surface.furniture_index,
+            surface.surface_index,
+            (float(x), float(y), float(z)),
+            float(rng.uniform(-np.pi, np.pi)),
+        )
     return None
 
 
