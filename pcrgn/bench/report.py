@@ -33,9 +33,48 @@ COLUMNS = (
 )
 
 
+TRACKS = ("easy", "normal", "grasp", "search")
+AGENT_COLOURS = {"oracle": "0.35", "baseline": "tab:orange", "pcrgn": "tab:blue"}
+"""Fixed colours, so that an agent looks the same in every panel; other agents cycle."""
+SEARCHING_TRACKS = ("easy", "normal", "search")
+"""Tracks whose score counts the search (the grasp track's arrival time is not scored)."""
+LINE_STYLES = ("-", "--", ":", "-.")
+
+
 def label(data: dict) -> str:
     masks = " / GT masks" if data.get("segmentation") else ""
     return f"{data['agent']} / {data['track']} / {data['rules']} / {data['clock']}{masks}"
+
+
+def variant(data: dict) -> str:
+    """What sets a run apart within its track: the agent and every non-default setting."""
+    masks_by_default = data["track"] in ("easy", "grasp")
+    notes = [
+        note
+        for note, differs in (
+            (data["rules"], data["rules"] != "mrgnc"),
+            (data["clock"], data["clock"] != "sim"),
+            (
+                "GT masks" if data.get("segmentation") else "no masks",
+                bool(data.get("segmentation")) != masks_by_default,
+            ),
+        )
+        if differs
+    ]
+    return data["agent"] + (f" ({', '.join(notes)})" if notes else "")
+
+
+def _colour(agent: str, others: dict[str, str]) -> str:
+    if agent in AGENT_COLOURS:
+        return AGENT_COLOURS[agent]
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"][3:]
+    return others.setdefault(agent, cycle[len(others) % len(cycle)])
+
+
+def _by_track(files: list[dict], tracks: tuple[str, ...]) -> list[tuple[str, list[dict]]]:
+    """(track, its runs sorted by variant) for each track present, in TRACKS order."""
+    groups = [(t, sorted((d for d in files if d["track"] == t), key=variant)) for t in tracks]
+    return [(t, runs) for t, runs in groups if runs]
 
 
 def summary_rows(files: list[dict]) -> list[list[str]]:
@@ -74,36 +113,71 @@ def markdown_table(files: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def plot_scores(files: list[dict], path: Path) -> None:
-    fig, ax = plt.subplots(figsize=(2 + 1.6 * len(files), 4), dpi=120)
-    ax.boxplot([[e["total"] for e in d["episodes"]] for d in files], showmeans=True)
-    ax.set_xticks(range(1, len(files) + 1), [label(d).replace(" / ", "\n") for d in files], fontsize=7)
-    ax.set_ylabel("episode total")
-    ax.set_title("score distribution")
+def plot_scores(files: list[dict], path: Path) -> list[str]:
+    """Per track, each run's episode totals: a box with the mean (triangle) and every episode.
+    Returns the tracks drawn, a panel each."""
+    groups = _by_track(files, TRACKS)
+    widths = [max(len(runs), 2) for _, runs in groups]
+    fig, axes = plt.subplots(
+        1, len(groups), figsize=(1.1 * sum(widths) + 1.5, 4.2), dpi=120, squeeze=False, width_ratios=widths
+    )
+    others: dict[str, str] = {}
+    jitter = np.random.default_rng(0)
+    for ax, (track, runs) in zip(axes[0], groups):
+        totals = [[e["total"] for e in d["episodes"]] for d in runs]
+        ax.boxplot(totals, showmeans=True, widths=0.55, showfliers=False, medianprops={"color": "black"})
+        for i, (data, values) in enumerate(zip(runs, totals), start=1):
+            xs = i + jitter.uniform(-0.12, 0.12, len(values))
+            ax.scatter(xs, values, s=10, alpha=0.7, color=_colour(data["agent"], others), zorder=3)
+        ax.set_xticks(range(1, len(runs) + 1), [variant(d).replace(" (", "\n(") for d in runs], fontsize=7)
+        ax.set_ylim(-3, 103)
+        ax.set_title(f"{track} track")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][0].set_ylabel("episode total")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+    return [track for track, _ in groups]
 
 
-def plot_time_to_find(files: list[dict], path: Path, budget: float = 600.0) -> None:
-    """Fraction of episodes whose target was found (arrival accepted) by each time."""
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
+def plot_time_to_find(files: list[dict], path: Path, budget: float = 600.0) -> list[str]:
+    """Per searching track, the fraction of episodes whose target was found (arrival accepted)
+    by each time; the line style tells the runs of one agent apart. Returns the tracks drawn."""
+    groups = _by_track(files, SEARCHING_TRACKS)
+    if not groups:
+        groups = [("no searching track", [])]
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.6 * len(groups), 3.8), dpi=120, squeeze=False, sharey=True)
     grid = np.linspace(0, budget, 1201)
     latest = 0.0
-    for data in files:
-        times = np.array([e["t_search"] for e in data["episodes"] if e["t_search"] is not None])
-        n = max(len(data["episodes"]), 1)
-        ax.plot(grid, [(times <= t).sum() / n for t in grid], label=label(data))
-        latest = max([latest, *times.tolist()])
-    ax.set_xlabel("time since the task start (s)")
-    ax.set_ylabel("fraction of episodes found")
-    ax.set_ylim(0, 1.02)
-    ax.set_xlim(0, min(budget, 1.2 * latest + 5.0))
-    ax.legend(fontsize=7)
-    ax.set_title("time to find the target")
+    others: dict[str, str] = {}
+    for ax, (track, runs) in zip(axes[0], groups):
+        runs_of_agent: dict[str, int] = {}
+        for data in runs:
+            times = np.array([e["t_search"] for e in data["episodes"] if e["t_search"] is not None])
+            n = max(len(data["episodes"]), 1)
+            k = runs_of_agent[data["agent"]] = runs_of_agent.get(data["agent"], -1) + 1
+            ax.step(
+                grid,
+                [(times <= t).sum() / n for t in grid],
+                where="post",
+                linestyle=LINE_STYLES[k % len(LINE_STYLES)],
+                color=_colour(data["agent"], others),
+                label=variant(data),
+            )
+            latest = max([latest, *times.tolist()])
+        ax.set_title(f"{track} track")
+        ax.set_xlabel("time since the task start (s)")
+        ax.grid(alpha=0.3)
+        if runs:
+            ax.legend(fontsize=7, loc="lower right")
+    for ax in axes[0]:
+        ax.set_xlim(0, min(budget, 1.2 * latest + 5.0))
+    axes[0][0].set_ylabel("fraction of episodes found")
+    axes[0][0].set_ylim(0, 1.02)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+    return [track for track, runs in groups if runs]
 
 
 def plot_trajectories(data: dict, folder: Path) -> list[Path]:
