@@ -100,7 +100,8 @@ def test_a_full_episode_scores_every_term_from_the_clock(world: World) -> None:
     assert episode.request_place()
     log = episode.log
     assert log.state == FINISHED
-    assert log.t_place == pytest.approx(episode.world.clock.now - log.t_grasp)
+    # T_place runs from grasp success to the request: the placement's own 3 s are not in it.
+    assert log.t_place == pytest.approx(episode.world.clock.now - episode.world.config.times.place - log.t_grasp)
     # The target now stands on a table of the goal room.
     position = episode.world.object_position(episode.target_index)
     tables = [p for p in world.house.furniture if p.category == "table" and p.room == episode.task.goal_room]

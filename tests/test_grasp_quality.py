@@ -255,11 +255,10 @@ def reference_scores(g: GraspSet, points: np.ndarray, normals: np.ndarray, radiu
         if len(on) == 0 or p[on, 1].max() == p[on, 1].min():
             s_fc.append(2.0)
             continue
-        j1 = on[p[on, 1] == p[on, 1].max()].max()
-        j2 = on[p[on, 1] == p[on, 1].min()].min()
         alpha = 0.0
-        for j in (j1, j2):
-            n = normals[np.linalg.norm(points - points[j], axis=1) <= radius].sum(axis=0)
+        for s in (p[on, 1].max(), p[on, 1].min()):  # each jaw's contact, on the closing line
+            contact = t + d * R[:, 0] + s * R[:, 1]
+            n = normals[np.linalg.norm(points - contact, axis=1) <= radius].sum(axis=0)
             n = n / np.linalg.norm(n) if np.linalg.norm(n) > 1e-9 else n
             alpha = max(alpha, np.arccos(min(abs(n @ R[:, 1]), 1.0)))
         s_fc.append(next((mu for mu in FRICTION_COEFFICIENTS if alpha <= np.arctan(mu) + 1e-9), 2.0))

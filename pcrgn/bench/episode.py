@@ -248,12 +248,13 @@ class Episode:
                 f"(needs < {self.rules.place_radius} m)"
             )
             return False
+        requested = self.now()  # T_place ends at the request; the placement's own time is not in it
         try:
             self.world.place(None if self.rules.physical else self.target_index, room=self.task.goal_room)
         except PlacementError as error:
             self.fail(f"placement failed: {error}")
             return False
-        self.log.t_place = self.now() - self.log.t_grasp
+        self.log.t_place = requested - self.log.t_grasp
         self._advance(FINISHED)
         return True
 

@@ -200,14 +200,14 @@ def collision_free(grasps: GraspSet, model: ObjectModelPoints, gripper: GripperM
     return out
 
 
-def _contact_normals(model: ObjectModelPoints, index: np.ndarray, radius: float) -> np.ndarray:
-    """(K, 3) renormalised mean normal of the model points within `radius` of points[index]."""
-    neighbours = model.tree.query_ball_point(model.points[index], radius)
-    lengths = np.fromiter((len(n) for n in neighbours), dtype=np.int64, count=len(index))
+def _contact_normals(model: ObjectModelPoints, contacts: np.ndarray, radius: float) -> np.ndarray:
+    """(K, 3) renormalised mean normal of the model points within `radius` of each contact point."""
+    neighbours = model.tree.query_ball_point(contacts, radius)
+    lengths = np.fromiter((len(n) for n in neighbours), dtype=np.int64, count=len(contacts))
     flat = np.fromiter((j for n in neighbours for j in n), dtype=np.int64, count=int(lengths.sum()))
-    owner = np.repeat(np.arange(len(index)), lengths)
+    owner = np.repeat(np.arange(len(contacts)), lengths)
     sums = np.stack(
-        [np.bincount(owner, weights=model.normals[flat, k], minlength=len(index)) for k in range(3)], axis=1
+        [np.bincount(owner, weights=model.normals[flat, k], minlength=len(contacts)) for k in range(3)], axis=1
     )
     norms = np.linalg.norm(sums, axis=1, keepdims=True)
     return np.divide(sums, norms, out=np.zeros_like(sums), where=norms > 1e-9)
@@ -219,10 +219,11 @@ def force_closure_coefficient(
     """(N,) S_fc: the smallest mu of FRICTION_COEFFICIENTS at which the grasp is force-closure, else 2.
 
     The closing line passes through t + depth * a along b; jaw 1 closes from +w/2 toward -b and
-    touches the model point with the largest coordinate s in [-w/2, w/2] among those within
-    `line_radius` of the line, jaw 2 the smallest. No point, or one s for both jaws -> 2.
-    Both contacts lie on the line, so the line between them is b and the antipodal test at mu is
-    arccos(|n_i . b|) <= arctan(mu) for both contact normals n_i. `gripper` is unused (API symmetry).
+    meets the surface at the largest coordinate s in [-w/2, w/2] of the model points within
+    `line_radius` of the line, jaw 2 at the smallest. No point, or one s for both jaws -> 2.
+    Both contacts lie on the line (at those coordinates), so the line between them is b, and the
+    antipodal test at mu is arccos(|n_i . b|) <= arctan(mu) for both contact normals n_i, each the
+    mean model normal within `line_radius` of its contact. `gripper` is unused (API symmetry).
     """
     grasps = _checked(grasps)
     if line_radius <= 0:
@@ -234,14 +235,14 @@ def force_closure_coefficient(
         r = np.full_like(w, line_radius)
         lo = np.stack([d - r, -w / 2, -r], axis=1)
         hi = np.stack([d + r, w / 2, r], axis=1)
-        g, j, local = _box_pairs(model, rot, t, lo, hi, 2 * line_radius)
+        g, _, local = _box_pairs(model, rot, t, lo, hi, 2 * line_radius)
         s = local[:, 1]
         on = ((local[:, 0] - d[g]) ** 2 + local[:, 2] ** 2 <= line_radius**2) & (np.abs(s) <= w[g] / 2)
-        g, j, s = g[on], j[on], s[on]
+        g, s = g[on], s[on]
         if len(g) == 0:
             continue
-        order = np.lexsort((j, s, g))  # ties in s: jaw 1 takes the highest point index, jaw 2 the lowest
-        g, j, s = g[order], j[order], s[order]
+        order = np.lexsort((s, g))
+        g, s = g[order], s[order]
         first = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
         last = np.r_[first[1:] - 1, len(g) - 1]
         gg = g[first]
@@ -250,8 +251,10 @@ def force_closure_coefficient(
             continue
         gg, first, last = gg[apart], first[apart], last[apart]
         m = len(gg)
-        normals = _contact_normals(model, np.concatenate([j[last], j[first]]), line_radius)
+        centre = t[gg] + d[gg, None] * rot[gg, :, 0]
         b = rot[gg, :, 1]
+        contacts = np.concatenate([centre + s[last, None] * b, centre + s[first, None] * b])
+        normals = _contact_normals(model, contacts, line_radius)
         cos = np.minimum(np.abs(np.einsum("ni,ni->n", normals[:m], b)), np.abs(np.einsum("ni,ni->n", normals[m:], b)))
         alpha = np.arccos(np.clip(cos, 0.0, 1.0))  # a cancelled (zero) normal gives 90 deg: no mu
         passes = alpha[:, None] <= np.arctan(mus)[None, :] + _ANGLE_TOL
@@ -297,6 +300,6 @@ def mean_grasp_score(
 ) -> tuple[float, GraspScores]:
     """The episode's grasp score: the MEAN score of the first `max_grasps` submitted (0 if none),
     with the terms of those kept grasps."""
-    kept = _checked(grasps)[:max_grasps]
+    kept = _checked(grasps[:max_grasps])  # what is past the first `max_grasps` is dropped unread
     scores = grasp_scores(kept, model, gripper, line_radius)
     return (float(scores.score.mean()) if len(kept) else 0.0), scores
