@@ -55,8 +55,14 @@ def save_grasp_view(
         for axis, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
             axis(c - half, c + half)
         ax.view_init(elev=elev, azim=azim)
-        ax.set_xlabel("x")
-        ax.set_ylabel("y")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.tick_params(labelsize=7)
+        if elev > 80:  # from the top, the height axis collapses into one unreadable stack of labels
+            ax.set_zticks([])
+            ax.set_title("from above", fontsize=9)
+        else:
+            ax.set_zlabel("z (m)")
     fig.suptitle(title + " (red: high predicted score)")
     fig.tight_layout()
     fig.savefig(path)
