@@ -5,13 +5,17 @@ from __future__ import annotations
 import pytest
 from PIL import Image
 
-from pcrgn.bench.report import markdown_table, plot_scores, plot_time_to_find, variant
+from pcrgn.bench.report import category_tables, markdown_table, plot_scores, plot_time_to_find, run_folder, variant
 
 
 def _results(agent: str, track: str, rules: str = "mrgnc", clock: str = "sim", segmentation: bool = True) -> dict:
     episodes = [
-        {"total": total, "t_search": t_search}
-        for total, t_search in ((90.0, 12.0), (60.0, 30.0), (0.0, None))  # the last never found its target
+        {"total": total, "t_search": t_search, "target": {"category": category}}
+        for total, t_search, category in (
+            (90.0, 12.0, "mug"),
+            (60.0, 30.0, "mug"),
+            (0.0, None, "sugar_box"),  # never found its target
+        )
     ]
     aggregate = {"mean": 50.0, "ci95": 5.0, "n": 3, "mean_search": 30.0}
     return {
@@ -53,3 +57,23 @@ def test_plots_have_one_panel_per_track_present(tmp_path) -> None:
     assert plot_time_to_find([_results("pcrgn", "grasp")], tmp_path / "none.png") == []
     for name in ("scores.png", "found.png", "none.png"):
         assert Image.open(tmp_path / name).size[0] > 300
+
+
+def test_category_tables_average_each_target_per_run() -> None:
+    oracle = _results("oracle", "grasp")
+    oracle["episodes"] = oracle["episodes"][:2]  # the oracle ran no sugar box episode
+    text = category_tables([_results("pcrgn", "grasp"), oracle])
+    assert text.splitlines()[0] == "### grasp track, by target category"
+    assert "| target | oracle | pcrgn |" in text  # runs sorted by variant
+    assert "| mug | 75.0 (2) | 75.0 (2) |" in text  # (90 + 60) / 2
+    assert "| sugar box | - | 0.0 (1) |" in text
+
+
+def test_run_folders_tell_clock_and_masks_apart() -> None:
+    runs = [
+        _results("pcrgn", "easy"),
+        _results("pcrgn", "easy", clock="realtime"),
+        _results("pcrgn", "search", segmentation=False),
+        _results("pcrgn", "search"),
+    ]
+    assert len({run_folder(d) for d in runs}) == 4

@@ -113,6 +113,35 @@ def markdown_table(files: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def category_tables(files: list[dict]) -> str:
+    """Per track, the mean episode total by target category (episodes in brackets), a column per
+    run: where each agent wins and loses."""
+    sections = []
+    for track, runs in _by_track(files, TRACKS):
+        totals: dict[str, list[list[float]]] = {}
+        for k, data in enumerate(runs):
+            for episode in data["episodes"]:
+                cells = totals.setdefault(episode["target"]["category"], [[] for _ in runs])
+                cells[k].append(episode["total"])
+        lines = [
+            f"### {track} track, by target category",
+            "",
+            "| target | " + " | ".join(variant(d) for d in runs) + " |",
+            "|---|" + "---|" * len(runs),
+        ]
+        for category in sorted(totals):
+            cells = [f"{np.mean(v):.1f} ({len(v)})" if v else "-" for v in totals[category]]
+            lines.append(f"| {category.replace('_', ' ')} | " + " | ".join(cells) + " |")
+        sections.append("\n".join(lines))
+    return "\n\n".join(sections)
+
+
+def run_folder(data: dict) -> str:
+    """A folder name unique to a run's agent, track, rules, clock and masks."""
+    masks = "gt_masks" if data.get("segmentation") else "no_masks"
+    return f"{data['agent']}_{data['track']}_{data['rules']}_{data['clock']}_{masks}"
+
+
 def plot_scores(files: list[dict], path: Path) -> list[str]:
     """Per track, each run's episode totals: a box with the mean (triangle) and every episode.
     Returns the tracks drawn, a panel each."""
@@ -196,7 +225,7 @@ def plot_trajectories(data: dict, folder: Path) -> list[Path]:
 
 
 def write_report(result_files: list[Path], out: Path, trajectories: bool = True) -> Path:
-    """Write README.md (the table), the plots and the trajectory maps into `out`."""
+    """Write README.md (the tables), the plots and the trajectory maps into `out`."""
     out.mkdir(parents=True, exist_ok=True)
     files = []
     for path in result_files:
@@ -208,11 +237,13 @@ def write_report(result_files: list[Path], out: Path, trajectories: bool = True)
     plot_time_to_find(files, out / "time_to_find.png")
     if trajectories:
         for data in files:
-            plot_trajectories(data, out / "trajectories" / f"{data['agent']}_{data['track']}_{data['rules']}")
+            plot_trajectories(data, out / "trajectories" / run_folder(data))
     report = out / "README.md"
     report.write_text(
         "# Evaluation report\n\n"
         + markdown_table(files)
-        + "\n\n![scores](scores.png)\n\n![time to find](time_to_find.png)\n"
+        + "\n\n![scores](scores.png)\n\n![time to find](time_to_find.png)\n\n"
+        + category_tables(files)
+        + "\n"
     )
     return report
