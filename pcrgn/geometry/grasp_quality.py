@@ -254,7 +254,8 @@ def force_closure_coefficient(
         centre = t[gg] + d[gg, None] * rot[gg, :, 0]
         b = rot[gg, :, 1]
         contacts = np.concatenate([centre + s[last, None] * b, centre + s[first, None] * b])
-        normals = _contact_normals(model, contacts, line_radius)
+        # The jaw's own model point lies within line_radius of its contact; the slack keeps it in.
+        normals = _contact_normals(model, contacts, line_radius * (1 + 1e-9))
         cos = np.minimum(np.abs(np.einsum("ni,ni->n", normals[:m], b)), np.abs(np.einsum("ni,ni->n", normals[m:], b)))
         alpha = np.arccos(np.clip(cos, 0.0, 1.0))  # a cancelled (zero) normal gives 90 deg: no mu
         passes = alpha[:, None] <= np.arctan(mus)[None, :] + _ANGLE_TOL
