@@ -40,9 +40,9 @@ def test_normals_inside_a_bowl_face_the_camera_above_it() -> None:
     assert np.mean(np.einsum("ni,ni->n", normals, -directions) > 0.9) > 0.95
 
 
-def box_on_table() -> tuple[np.ndarray, np.ndarray, float]:
-    """A sugar box's true surface standing on a table at 0.75 m, and the table's top points."""
-    model = make_object("sugar_box", 3)
+def box_on_table(category: str = "sugar_box", seed: int = 3) -> tuple[np.ndarray, np.ndarray, float]:
+    """An object's true surface standing on a table at 0.75 m, and the table's top points."""
+    model = make_object(category, seed)
     points, _ = model.surface_points()
     pose = np.eye(4)
     pose[:3, 3] = [2.0, 1.0, 0.75 - model.bottom_z]
@@ -59,7 +59,7 @@ def test_detector_ranks_filters_and_scores_on_the_observed_cloud() -> None:
     assert len(grasps) > 10
     assert np.all(np.diff(scores) <= 1e-9)  # best first
     assert np.all(grasps.rotations[:, 2, 0] <= 0.2)  # no bottom-up approaches
-    assert clear_of_plane(grasps, height).all()
+    assert clear_of_plane(grasps, height, margin=0.0).all()
     scene = ObjectModelPoints(table, np.tile([0.0, 0.0, 1.0], (len(table), 1)))
     assert collision_free(grasps, scene).all()
     assert scores[0] > 40  # a box has near-perfect antipodal grasps
@@ -88,3 +88,20 @@ def test_choose_submission_keeps_only_near_best_grasps() -> None:
     assert len(choose_submission(grasps, np.array([48.0, 47.5, 46.5, 46.0, 30.0]))) == 3
     assert len(choose_submission(grasps, np.array([48.0, 40.0, 39.0, 30.0, 20.0]))) == 1
     assert len(choose_submission(grasps[:0], np.zeros(0))) == 0
+
+
+def test_side_seeds_let_a_flat_object_be_taken_from_above() -> None:
+    """Scissors lie flat: nearly all their points are on the top and bottom faces, whose pairs
+    close vertically and cannot be reached past the table. Seeds on the side-facing points
+    give horizontal pairs, taken from above."""
+    target, table, height = box_on_table("scissors", 0)
+    assert np.ptp(target[:, 2]) < 0.02
+    request = GraspRequest(target, table, support_height=height)
+    model = ObjectModelPoints(target, estimate_normals(target))
+    best = {}
+    for side_seeds in (0, 24):
+        detector = AntipodalDetector(seeds=24, side_seeds=side_seeds)
+        grasps, _ = detector.detect(request, np.random.default_rng(0))
+        best[side_seeds] = grasp_scores(grasps, model).score.max() if len(grasps) else 0.0
+        assert clear_of_plane(grasps, height, margin=0.0).all()
+    assert best[24] > 25 and best[24] > best[0] + 20  # here about 30 against 4

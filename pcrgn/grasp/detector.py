@@ -64,8 +64,14 @@ class GraspDetector(ABC):
 class AntipodalDetector(GraspDetector):
     """Antipodal sampling + the shared quality function on the observed cloud + collision filters."""
 
-    def __init__(self, seeds: int = 48, max_up: float = 0.2):
+    def __init__(self, seeds: int = 48, max_up: float = 0.2, side_seeds: int = 24, support_margin: float = 0.0):
         self.seeds = seeds
+        self.side_seeds = side_seeds
+        """Extra seeds on side-facing points, for pairs that can be taken from above."""
+        self.support_margin = support_margin
+        """How far above the support the gripper must stay (m). Zero: a flat object is only
+        taken with the fingertips at the table, and the support height is itself estimated
+        from the target's lowest observed points, which sit a little above the table."""
         self.max_up = max_up
         """Drop grasps whose approach points up more than this (z component): bottom-up ones."""
 
@@ -74,11 +80,12 @@ class AntipodalDetector(GraspDetector):
             return GraspSet(np.zeros((0, 17))), np.zeros(0)
         surface = observed_surface(request)
         points, normals = surface.points, surface.normals
-        candidates = antipodal_grasps(points, normals, self.seeds, rng)
+        candidates = antipodal_grasps(points, normals, self.seeds, rng, side_seeds=self.side_seeds)
         keep = candidates.rotations[:, 2, 0] <= self.max_up
         candidates = candidates[np.flatnonzero(keep)]
         if request.support_height is not None and len(candidates):
-            candidates = candidates[np.flatnonzero(clear_of_plane(candidates, request.support_height))]
+            clear = clear_of_plane(candidates, request.support_height, self.support_margin)
+            candidates = candidates[np.flatnonzero(clear)]
         if len(request.scene) and len(candidates):
             scene = ObjectModelPoints(request.scene, np.tile([0.0, 0.0, 1.0], (len(request.scene), 1)))
             candidates = candidates[np.flatnonzero(collision_free(candidates, scene))]
