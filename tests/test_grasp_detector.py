@@ -90,18 +90,16 @@ def test_choose_submission_keeps_only_near_best_grasps() -> None:
     assert len(choose_submission(grasps[:0], np.zeros(0))) == 0
 
 
-def test_side_seeds_let_a_flat_object_be_taken_from_above() -> None:
-    """Scissors lie flat: nearly all their points are on the top and bottom faces, whose pairs
-    close vertically and cannot be reached past the table. Seeds on the side-facing points
-    give horizontal pairs, taken from above."""
+def test_a_flat_object_is_taken_with_the_fingertips_at_the_support() -> None:
+    """Scissors lie flat, 8 mm thick: a top-down grasp closes at its fingertips, so they must come
+    within a few mm of the table. Kept 5 mm above the support, the detector has nothing good."""
     target, table, height = box_on_table("scissors", 0)
-    assert np.ptp(target[:, 2]) < 0.02
+    assert np.ptp(target[:, 2]) < 0.01
     request = GraspRequest(target, table, support_height=height)
     model = ObjectModelPoints(target, estimate_normals(target))
     best = {}
-    for side_seeds in (0, 24):
-        detector = AntipodalDetector(seeds=24, side_seeds=side_seeds)
-        grasps, _ = detector.detect(request, np.random.default_rng(0))
-        best[side_seeds] = grasp_scores(grasps, model).score.max() if len(grasps) else 0.0
-        assert clear_of_plane(grasps, height, margin=0.0).all()
-    assert best[24] > 25 and best[24] > best[0] + 20  # here about 30 against 4
+    for margin in (0.0, 0.005):
+        grasps, _ = AntipodalDetector(seeds=48, support_margin=margin).detect(request, np.random.default_rng(0))
+        assert clear_of_plane(grasps, height, margin=margin).all()
+        best[margin] = grasp_scores(grasps, model).score.max() if len(grasps) else 0.0
+    assert best[0.0] > 25 and best[0.0] > best[0.005] + 20  # here about 38 against 0

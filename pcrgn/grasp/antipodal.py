@@ -21,8 +21,6 @@ from pcrgn.geometry.pointcloud import voxel_downsample
 GSNET_ANGLES = 12
 GSNET_DEPTHS = (0.01, 0.02, 0.03, 0.04)
 MAX_WIDTH = 0.10
-SIDE_NZ = float(np.sin(np.deg2rad(45.0)))
-"""A normal whose |z| is below this is within 45 deg of horizontal (a side-facing point)."""
 WIDTH_MARGIN = 0.02
 """Opening beyond the pair's distance, so the fingers start clear of the object (m)."""
 
@@ -73,24 +71,17 @@ def antipodal_grasps(
     depths: tuple[float, ...] = GSNET_DEPTHS,
     snap_to_surface: bool = True,
     voxel: float = 0.003,
-    side_seeds: int = 0,
 ) -> GraspSet:
     """Candidate grasps over `n_seeds` random seed points: angles x depths (x2 with snapping).
 
     The cloud is first thinned to one point per `voxel` (dense models have ~1 point per mm^2,
-    far more than pairing needs). `side_seeds` more seeds are drawn among the points whose
-    normal is within 45 deg of horizontal: their pairs close horizontally, so they can be taken
-    from above, which is the only way to take a flat object (scissors, a lying toy) whose top
-    and bottom faces hold nearly all of its points.
+    far more than pairing needs).
     """
     points, normals = voxel_downsample(np.asarray(points, float), voxel, np.asarray(normals, float))
     oriented = np.linalg.norm(normals, axis=1) > 0.5
     points, normals = points[oriented], normals[oriented]
     tree = cKDTree(points)
     seeds = rng.choice(len(points), size=min(n_seeds, len(points)), replace=False)
-    if side_seeds > 0:
-        side = np.setdiff1d(np.flatnonzero(np.abs(normals[:, 2]) < SIDE_NZ), seeds)
-        seeds = np.concatenate([seeds, rng.choice(side, size=min(side_seeds, len(side)), replace=False)])
     partners, distances = antipodal_pairs(points, normals, seeds, tree)
     keep = partners >= 0
     if not keep.any():

@@ -64,23 +64,21 @@ class GraspDetector(ABC):
 class AntipodalDetector(GraspDetector):
     """Antipodal sampling + the shared quality function on the observed cloud + collision filters."""
 
-    def __init__(self, seeds: int = 48, max_up: float = 0.2, side_seeds: int = 24, support_margin: float = 0.0):
+    def __init__(self, seeds: int = 48, max_up: float = 0.2, support_margin: float = 0.0):
         self.seeds = seeds
-        self.side_seeds = side_seeds
-        """Extra seeds on side-facing points, for pairs that can be taken from above."""
-        self.support_margin = support_margin
-        """How far above the support the gripper must stay (m). Zero: a flat object is only
-        taken with the fingertips at the table, and the support height is itself estimated
-        from the target's lowest observed points, which sit a little above the table."""
         self.max_up = max_up
         """Drop grasps whose approach points up more than this (z component): bottom-up ones."""
+        self.support_margin = support_margin
+        """How far above the support the gripper must stay (m). Zero: a flat object (scissors,
+        8 mm) can only be taken with the fingertips at the table, and the support height is
+        itself estimated from the target's lowest observed points, a little above the table."""
 
     def detect(self, request: GraspRequest, rng: np.random.Generator) -> tuple[GraspSet, np.ndarray]:
         if len(request.target) < 20:
             return GraspSet(np.zeros((0, 17))), np.zeros(0)
         surface = observed_surface(request)
         points, normals = surface.points, surface.normals
-        candidates = antipodal_grasps(points, normals, self.seeds, rng, side_seeds=self.side_seeds)
+        candidates = antipodal_grasps(points, normals, self.seeds, rng)
         keep = candidates.rotations[:, 2, 0] <= self.max_up
         candidates = candidates[np.flatnonzero(keep)]
         if request.support_height is not None and len(candidates):
