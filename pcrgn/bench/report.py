@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from pcrgn.bench.rules import SEGMENTATION_BY_TRACK, TRACKS
 from pcrgn.sim.house import house
 from pcrgn.sim.maps import house_costmap
 from pcrgn.viz.topdown import save_map
@@ -33,7 +34,6 @@ COLUMNS = (
 )
 
 
-TRACKS = ("easy", "normal", "grasp", "search")
 AGENT_COLOURS = {"oracle": "0.35", "baseline": "tab:orange", "pcrgn": "tab:blue"}
 """Fixed colours, so that an agent looks the same in every panel; other agents cycle."""
 SEARCHING_TRACKS = ("easy", "normal", "search")
@@ -41,14 +41,9 @@ SEARCHING_TRACKS = ("easy", "normal", "search")
 LINE_STYLES = ("-", "--", ":", "-.")
 
 
-def label(data: dict) -> str:
-    masks = " / GT masks" if data.get("segmentation") else ""
-    return f"{data['agent']} / {data['track']} / {data['rules']} / {data['clock']}{masks}"
-
-
 def variant(data: dict) -> str:
     """What sets a run apart within its track: the agent and every non-default setting."""
-    masks_by_default = data["track"] in ("easy", "grasp")
+    masks_by_default = SEGMENTATION_BY_TRACK[data["track"]]
     notes = [
         note
         for note, differs in (
@@ -72,7 +67,7 @@ def _colour(agent: str, others: dict[str, str]) -> str:
 
 
 def _by_track(files: list[dict], tracks: tuple[str, ...]) -> list[tuple[str, list[dict]]]:
-    """(track, its runs sorted by variant) for each track present, in TRACKS order."""
+    """(track, its runs sorted by variant) for each of `tracks` present, in that order."""
     groups = [(t, sorted((d for d in files if d["track"] == t), key=variant)) for t in tracks]
     return [(t, runs) for t, runs in groups if runs]
 
