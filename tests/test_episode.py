@@ -24,7 +24,7 @@ from pcrgn.geometry.grasp_quality import (
     mean_grasp_score,
 )
 from pcrgn.geometry.grasps import GraspSet
-from pcrgn.geometry.transforms import invert_pose, transform_points
+from pcrgn.geometry.transforms import invert_pose
 from pcrgn.grasp.antipodal import antipodal_grasps
 from pcrgn.sim.world import World
 
@@ -53,7 +53,7 @@ def arrived(world: World) -> Episode:
 def true_model(episode: Episode) -> ObjectModelPoints:
     pose = episode.target_pose()
     points, normals = episode.world.scene.object_models[episode.target_index].surface_points()
-    return ObjectModelPoints(transform_points(pose, points), normals @ pose[:3, :3].T)
+    return ObjectModelPoints.posed(points, normals, pose[:3, :3], pose[:3, 3])
 
 
 def good_grasps(episode: Episode, count: int = 1) -> GraspSet:

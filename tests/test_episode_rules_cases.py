@@ -36,7 +36,6 @@ from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.bench.tasks import Task, make_task
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
 from pcrgn.geometry.grasps import GraspSet
-from pcrgn.geometry.transforms import transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
 from pcrgn.sim.house import house
 from pcrgn.sim.planner import UnreachableGoal, plan_path
@@ -70,10 +69,8 @@ def wait_until(world: World, seconds: float) -> None:
 def target_model(world: World, index: int) -> ObjectModelPoints:
     """The target's scoring model in the world, as the referee sees it."""
     position, rotation = world.scene.object_pose(index)
-    pose = np.eye(4)
-    pose[:3, :3], pose[:3, 3] = rotation, position
     points, normals = world.scene.object_models[index].surface_points()
-    return ObjectModelPoints(transform_points(pose, points), normals @ rotation.T)
+    return ObjectModelPoints.posed(points, normals, rotation, position)
 
 
 def best_grasp(world: World, index: int) -> GraspSet:

@@ -199,8 +199,7 @@ class Episode:
             return 0.0
         grasps = self._to_world(grasps, frame)[: self.rules.max_grasps]
         position, rotation = self.world.scene.object_pose(self.target_index)
-        points, normals = self._target_model
-        model = ObjectModelPoints(points @ rotation.T + position, normals @ rotation.T)
+        model = ObjectModelPoints.posed(*self._target_model, rotation, position)
         score, terms = mean_grasp_score(grasps, model, self.rules.max_grasps)
         self.log.grasp_terms = _records(terms)
         if self.rules.physical and score > 0:

@@ -73,6 +73,13 @@ class ObjectModelPoints:
         self.points, self.normals = points, normals
         self._downsampled: dict[float, np.ndarray] = {}
 
+    @classmethod
+    def posed(
+        cls, points: np.ndarray, normals: np.ndarray, rotation: np.ndarray, position: np.ndarray
+    ) -> ObjectModelPoints:
+        """The model of an object given in its own frame, placed in the world by its pose."""
+        return cls(points @ rotation.T + position, normals @ rotation.T)
+
     @cached_property
     def tree(self) -> cKDTree:
         return cKDTree(self.points)
