@@ -9,6 +9,8 @@ import typer
 app = typer.Typer(help="PCRGN: find-grasp-place household robot and its MuJoCo benchmark.", no_args_is_help=True)
 scene_app = typer.Typer(help="Build and inspect houses.", no_args_is_help=True)
 app.add_typer(scene_app, name="scene")
+seg_app = typer.Typer(help="The learned instance segmenter: its data, training and evaluation.", no_args_is_help=True)
+app.add_typer(seg_app, name="seg")
 
 
 @app.command("demo")
@@ -157,6 +159,65 @@ def report_command(
         raise typer.BadParameter(str(error)) from None
     typer.echo(markdown_table([__import__("json").loads(p.read_text()) for p in results_files]))
     typer.echo(f"wrote {path}")
+
+
+def _scene_seeds(split: str | None, seeds: str | None) -> list[int]:
+    """The scene seeds of exactly one of --split or --seeds; BadParameter otherwise."""
+    from pcrgn.sim.house.generate import validate_seed
+    from pcrgn.sim.splits import split_seeds
+
+    if (split is None) == (seeds is None):
+        raise typer.BadParameter("give exactly one of --split or --seeds")
+    try:
+        if split:
+            return split_seeds(split)
+        scenes = [validate_seed(int(s)) for s in seeds.split(",") if s.strip()]
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    if not scenes:
+        raise typer.BadParameter("--seeds lists no seed")
+    return scenes
+
+
+@seg_app.command("collect")
+def seg_collect(
+    split: str = typer.Option(None, help="Scene split: train | val | test."),
+    seeds: str = typer.Option(None, help="Comma-separated scene seeds (instead of --split)."),
+    out: Path = typer.Option(..., help="Data set folder (images/, shards/, annotations.json, stats.json); resumed."),
+    workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
+    address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
+    randomize: bool = typer.Option(
+        None,
+        "--randomize/--no-randomize",
+        help="Randomise lights and colours (default: on for train seeds 0-63 only).",
+    ),
+    views: int = typer.Option(None, help="Views per scene (default: 96 for train seeds, 50 for others)."),
+) -> None:
+    """Render the segmenter's COCO data set (images, RLE masks) from the robot's viewpoints."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from pcrgn.perception.learned.collect import CollectConfig, collect
+
+    scenes = _scene_seeds(split, seeds)
+    try:
+        config = CollectConfig(views, randomize)
+        stats = collect(scenes, out, config, workers, address)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    table = Table(title=f"{stats['images']} images from {len(stats['scenes'])} scenes in {out}")
+    table.add_column("category")
+    table.add_column("images", justify="right")
+    table.add_column("instances", justify="right")
+    for name, count in stats["images_per_category"].items():
+        table.add_row(name, str(count), str(stats["instances_per_category"][name]))
+    console = Console()
+    console.print(table)
+    run = stats["run"]
+    console.print(
+        f"{len(run['collected'])} scenes collected in {run['seconds']:.0f} s; "
+        f"fewest images of an object category: {stats['min_object_images']}; wrote {out}/annotations.json, stats.json"
+    )
 
 
 if __name__ == "__main__":

@@ -1,0 +1,270 @@
+"""`pcrgn seg collect`: the segmenter's data set, rendered in the simulator as the robot sees it.
+
+For each scene seed the views of `views.plan_views` are rendered at the agent's 640x480 with
+ground-truth segmentation, reduced by `NETWORK_SCALE` (`image.downsample_rgb` /
+`downsample_labels`) to what the network sees, and written as COCO: ``DIR/images/*.png`` and
+``DIR/annotations.json`` (RLE masks, the shared category table). Train scenes (seeds 0-63) are
+rendered with randomised lights and colours by default (`pcrgn.sim.appearance`); other seeds as
+the benchmark renders them.
+
+Scenes run in parallel on Ray (local by default, a cluster by address; one worker runs in this
+process). Each finished scene writes ``DIR/shards/<seed>.json`` atomically after its images, so a
+rerun skips it; ``annotations.json`` and ``stats.json`` are merged from every shard in DIR.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from pcrgn.perception.learned import coco
+from pcrgn.perception.learned.categories import NETWORK_SCALE
+from pcrgn.perception.learned.image import downsample_labels, downsample_rgb
+from pcrgn.perception.learned.views import SceneLayout, ViewSpec, plan_view, plan_views
+from pcrgn.sim.splits import SPLITS
+
+FORMAT = 1
+"""Shard format version; a shard of another version or settings is not silently reused."""
+TRAIN_VIEWS = 96
+"""Views per train scene: 64 scenes give 6,144 images, >= 400 per object category."""
+EVAL_VIEWS = 50
+"""Views per scene of any other seed (val, test)."""
+_APPEARANCE_TAG = 0xC010
+
+
+class SegView(NamedTuple):
+    """One collected frame at network resolution."""
+
+    image: np.ndarray
+    """(240, 320, 3) uint8 RGB."""
+    annotations: list[dict]
+    """COCO annotations (RLE masks, `image_id` = entry["id"])."""
+    entry: dict
+    """The COCO `images` entry: id, file_name, size, scene_seed, view, camera, randomized, pose."""
+    labels: np.ndarray
+    """(240, 320) int32 simulator instance ids (0 = background)."""
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """What `collect` renders per scene."""
+
+    views: int | None = None
+    """Views per scene; None: `TRAIN_VIEWS` for train seeds, `EVAL_VIEWS` for the others."""
+    randomize: bool | None = None
+    """Appearance randomisation; None: on for train seeds only."""
+
+    def __post_init__(self) -> None:
+        if self.views is not None and not 1 <= self.views < coco.MAX_VIEWS:
+            raise ValueError(f"views per scene must be in [1, {coco.MAX_VIEWS}), got {self.views}")
+
+    def views_for(self, seed: int) -> int:
+        if self.views is not None:
+            return self.views
+        return TRAIN_VIEWS if seed in SPLITS["train"] else EVAL_VIEWS
+
+    def randomize_for(self, seed: int) -> bool:
+        return seed in SPLITS["train"] if self.randomize is None else bool(self.randomize)
+
+
+# ----- rendering --------------------------------------------------------------------------------
+def scene_layout(world) -> SceneLayout:
+    """The view sampler's picture of the world's current house."""
+    scene = world.scene
+    centres = np.array([world.object_position(i) for i in range(len(scene.house.objects))])
+    return SceneLayout(scene.house, world.cost_map(), centres, world.config.robot)
+
+
+def iter_scene_views(
+    seed: int, views: int, randomize: bool, world=None, indices: Iterable[int] | None = None
+) -> Iterator[SegView]:
+    """Render the views of scene `seed` (view indices 0..views-1, or `indices`), one at a time."""
+    from pcrgn.sim.appearance import randomized
+    from pcrgn.sim.world import World
+
+    world = world or World()
+    world.reset(seed, 0, allow_segmentation=True)
+    layout = scene_layout(world)
+    specs = plan_views(layout, views) if indices is None else [plan_view(layout, i) for i in indices]
+    for spec in specs:
+        if randomize:
+            rng = np.random.default_rng([seed, spec.index, _APPEARANCE_TAG])
+            with randomized(world.scene, rng):
+                frame = _capture(world, spec)
+        else:
+            frame = _capture(world, spec)
+        yield _seg_view(world, seed, spec, frame, randomize)
+
+
+def scene_views(seed: int, randomize: bool = False, views: int | None = None, world=None) -> list[SegView]:
+    """Every view of scene `seed` in memory (nothing written): by default the collector's view
+    count for that seed, as the benchmark renders it (no randomisation). For evaluation."""
+    count = CollectConfig(views).views_for(seed)
+    return list(iter_scene_views(seed, count, randomize, world))
+
+
+def _capture(world, spec: ViewSpec):
+    world.move_to(*spec.base)
+    world.look(*spec.head)
+    if spec.hand is not None:
+        world.move_hand(spec.hand)
+    return world.sensors(spec.camera, segmentation=True)
+
+
+def _seg_view(world, seed: int, spec: ViewSpec, frame, randomize: bool) -> SegView:
+    image = downsample_rgb(frame.rgb, NETWORK_SCALE)
+    labels = downsample_labels(frame.segmentation, NETWORK_SCALE).astype(np.int32)
+    height, width = labels.shape
+    entry = coco.image_entry(seed, spec.index, width, height, spec.camera, randomize, pose=spec.to_json())
+    annotations = coco.annotate(labels, world.house.instances, entry["id"])
+    return SegView(image, annotations, entry, labels)
+
+
+# ----- collection -------------------------------------------------------------------------------
+def shard_path(out: Path, seed: int) -> Path:
+    return Path(out) / "shards" / f"{seed}.json"
+
+
+def _shard_header(seed: int, config: CollectConfig) -> dict:
+    return {
+        "format": FORMAT,
+        "scene_seed": seed,
+        "views": config.views_for(seed),
+        "randomize": config.randomize_for(seed),
+        "scale": NETWORK_SCALE,
+    }
+
+
+_WORLD = None
+
+
+def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
+    """Render and write scene `seed`'s images, then its shard; a summary of the shard."""
+    global _WORLD
+    from PIL import Image
+
+    from pcrgn.sim.world import World
+
+    if _WORLD is None:
+        _WORLD = World()
+    out = Path(out)
+    (out / "images").mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    header = _shard_header(seed, config)
+    images, annotations = [], []
+    for view in iter_scene_views(seed, header["views"], header["randomize"], _WORLD):
+        Image.fromarray(view.image).save(out / view.entry["file_name"])
+        images.append(view.entry)
+        annotations.extend(view.annotations)
+    seconds = time.perf_counter() - start
+    coco.write_json(shard_path(out, seed), {**header, "seconds": seconds, "images": images, "annotations": annotations})
+    return {"scene_seed": seed, "images": len(images), "seconds": seconds}
+
+
+def _finished(out: Path, seed: int, config: CollectConfig) -> bool:
+    """Whether scene `seed` has a shard made with these settings; ValueError when it has one
+    made with others (reusing it would mix two data sets)."""
+    path = shard_path(out, seed)
+    if not path.exists():
+        return False
+    shard = json.loads(path.read_text())
+    header = _shard_header(seed, config)
+    found = {key: shard.get(key) for key in header}
+    if found != header:
+        raise ValueError(f"{path} was collected with {found}, not {header}: use another --out or delete the shard")
+    return True
+
+
+def _serial(pending: list[int], out: Path, config: CollectConfig) -> Iterator[dict]:
+    for seed in pending:
+        yield collect_scene(seed, out, config)
+
+
+def _on_ray(pending: list[int], out: Path, config: CollectConfig, workers: int, address: str | None) -> Iterator[dict]:
+    import ray
+
+    if address:
+        ray.init(address=address, log_to_driver=False)
+    else:
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(collect_scene)
+        futures = [remote.remote(seed, str(Path(out).resolve()), config) for seed in pending]
+        while futures:
+            done, futures = ray.wait(futures, num_returns=1)
+            yield ray.get(done[0])
+    finally:
+        ray.shutdown()
+
+
+def merge(out: Path) -> dict:
+    """Merge every shard in ``out/shards`` into ``out/annotations.json``; the dataset dict."""
+    out = Path(out)
+    images, annotations, info = [], [], {"scenes": []}
+    for path in sorted((out / "shards").glob("*.json"), key=lambda p: int(p.stem)):
+        shard = json.loads(path.read_text())
+        images.extend(shard["images"])
+        annotations.extend(shard["annotations"])
+        info["scenes"].append({k: shard[k] for k in ("scene_seed", "views", "randomize", "seconds")})
+    dataset = coco.coco_dataset(images, annotations, {"format": FORMAT, "scale": NETWORK_SCALE, **info})
+    coco.write_json(out / "annotations.json", dataset)
+    return dataset
+
+
+def collect(
+    seeds: list[int],
+    out: Path,
+    config: CollectConfig | None = None,
+    workers: int = 1,
+    address: str | None = None,
+    on_scene: Callable[[dict], None] | None = None,
+) -> dict:
+    """Collect the scenes not yet done in `out`, merge all shards, write and return the stats."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    config = config or CollectConfig()
+    out = Path(out)
+    seeds = list(dict.fromkeys(int(s) for s in seeds))
+    pending = [seed for seed in seeds if not _finished(out, seed, config)]
+    start = time.perf_counter()
+    stream = (
+        _serial(pending, out, config)
+        if workers <= 1 and not address
+        else _on_ray(pending, out, config, workers, address)
+    )
+    columns = (
+        TextColumn("seg collect"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[images]} images"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns) as progress:
+        bar = progress.add_task("scenes", total=len(pending), images=0)
+        images = 0
+        for summary in stream:
+            images += summary["images"]
+            if on_scene:
+                on_scene(summary)
+            progress.update(bar, advance=1, images=images)
+    dataset = merge(out)
+    stats = {
+        **coco.dataset_stats(dataset),
+        "run": {"seeds": seeds, "collected": pending, "seconds": time.perf_counter() - start, "workers": workers},
+    }
+    coco.write_json(out / "stats.json", stats, indent=2)
+    return stats
