@@ -416,6 +416,110 @@ def test_force_closure_on_a_cylinder_chord(phi_deg: float, expected: float):
     assert force_closure_coefficient(grasp(np.eye(3), [r * np.sin(phi), 0, 0], 0.08, 0.0), model).tolist() == [expected]
 
 
+# ----- S_fc: each jaw travels from its own end to the centre --------------------------------------
+# SPEC.md (since issue 7): jaw 1 closes from s = +w/2 down to the centre s = 0 and touches the first
+# surface it meets, i.e. the largest s in [0, w/2] of the points on the closing line; jaw 2 closes from
+# -w/2 up to the centre, the smallest s in [-w/2, 0]. A jaw that meets nothing before the centre gives no
+# contact: S_fc = 2. A surface exactly at s = 0 ends both travels, so the jaw on its open side meets it;
+# two contacts at one and the same s (a single sheet at the centre) are not a grasp (no line between
+# them). Before the fix, jaw 1 took the largest s anywhere in [-w/2, w/2] and jaw 2 the smallest, so an
+# object wholly on one side was "grasped" between its own two faces.
+#
+# All cases: grasp identity frame (a = x, b = y, c = z), d = 0, so the closing line is the y axis and
+# s = world y - t_y. The box models are `box_surface`'s 1 mm cell centres: on a face crossed by the line,
+# the points within 2 mm of it are the cells at (+-0.5, +-0.5) mm and (+-1.5, +-0.5), (+-0.5, +-1.5) mm
+# (distances 0.71 and 1.58 mm; (1.5, 1.5) is 2.12 mm out): 12 per face, all with the face's normal +-y.
+# Other faces of a 2 cm box are >= 10 mm from the line. A contact normal within 2 mm of a face crossing
+# is therefore exactly +-y = +-b: angle 0 -> 0.2 whenever both jaws have a contact.
+SMALL_BOX = (0.02, 0.02, 0.02)  # faces at y = y0 +- 0.01
+
+
+def box_at(y0: float, size: tuple[float, float, float] = SMALL_BOX) -> ObjectModelPoints:
+    points, normals = box_surface(size)
+    return ObjectModelPoints(points + y0 * Y, normals)
+
+
+@pytest.mark.parametrize(
+    "y0, expected",
+    [
+        # box faces at y0 -+ 0.01; w = 0.08 -> jaw 1 in s in [0, 0.04], jaw 2 in [-0.04, 0].
+        # "was": the old rule's value (jaw 1 the largest s on the line, jaw 2 the smallest, anywhere)
+        (0.011, 2.0),  # faces +0.001, +0.021: both in jaw 1's half; jaw 2 meets nothing -> 2 (was 0.2)
+        (0.020, 2.0),  # faces +0.010, +0.030: the same (was 0.2)
+        (0.029, 2.0),  # faces +0.019, +0.039: the same, the far face 1 mm inside jaw 1's start (was 0.2)
+        (-0.015, 2.0),  # faces -0.025, -0.005: both in jaw 2's half; jaw 1 meets nothing -> 2 (was 0.2)
+        (-0.025, 2.0),  # faces -0.035, -0.015: the same (was 0.2)
+        (0.035, 2.0),  # faces +0.025, +0.045 (past w/2): one face on the line -> 2 (was 2: one s only)
+        (0.010, 0.2),  # faces 0.000, +0.020: the near face exactly at the centre, met by jaw 2 -> 0.2
+        (-0.010, 0.2),  # faces -0.020, 0.000: met by jaw 1 at the centre -> 0.2
+        (0.005, 0.2),  # straddling: faces -0.005 (jaw 2) and +0.015 (jaw 1), normals -+b -> 0.2
+        (0.0, 0.2),  # straddling, centred: faces -+0.010 -> 0.2
+        (-0.008, 0.2),  # straddling: faces -0.018 and +0.002 -> 0.2
+    ],
+)
+def test_force_closure_box_beside_or_across_the_centre(y0: float, expected: float):
+    """A 2 cm box at y = y0 on the closing line (w = 0.08): force closure iff a face lies in each jaw's
+    half (derivations in the table), in a moved frame too, and whether the box or the grasp is moved."""
+    model = box_at(y0)
+    assert force_closure_coefficient(grasp(np.eye(3), [0, 0, 0], 0.08, 0.0), model).tolist() == [expected]
+    moved_g = grasp(np.eye(3), [0, 0, 0], 0.08, 0.0, motion=True)
+    assert force_closure_coefficient(moved_g, moved(model)).tolist() == [expected]
+    # only the offset between box and centre matters: the box at the origin, the grasp's centre at y = -y0
+    shifted = grasp(np.eye(3), [0, -y0, 0], 0.08, 0.0)
+    assert force_closure_coefficient(shifted, box_at(0.0)).tolist() == [expected]
+
+
+@pytest.mark.parametrize(
+    "plate, expected",
+    [
+        # a plate 2 mm thick (box 0.03 x 0.002 x 0.03), faces at y = y0 -+ 0.001; its 30 x 2 cell
+        # edge faces lie at |x| = 0.015, 15 mm from the line
+        ("centred", 0.2),  # faces -0.001 (jaw 2), +0.001 (jaw 1). Normal at +0.001: the 12 face cells
+        # within 2 mm, +y; the far face's nearest cells are sqrt(2^2 + 0.71^2) = 2.12 mm away -> +b; -> 0.2
+        ("face at centre, above", 0.2),  # y0 = +0.001: faces 0.000 (jaw 2, at the centre) and +0.002 -> 0.2
+        ("face at centre, below", 0.2),  # y0 = -0.001: faces -0.002 and 0.000 (jaw 1, at the centre) -> 0.2
+        ("one side", 2.0),  # y0 = +0.005: faces +0.004, +0.006, both in jaw 1's half -> 2 (was 0.2)
+        ("single sheet", 2.0),  # one 30 x 30 layer at y = 0, normal +y: both jaws stop at s = 0 on the
+        # same points, one contact, no line between contacts -> 2 (was 2 too: "one s for both jaws")
+    ],
+)
+def test_force_closure_thin_plate_at_the_centre(plate: str, expected: float):
+    """A thin plate at the centre is graspable: s = 0 belongs to both jaws' travel, and each jaw meets the
+    face on its own side. A sheet of zero thickness there gives one contact point, which is no grasp."""
+    y0 = {"centred": 0.0, "face at centre, above": 0.001, "face at centre, below": -0.001, "one side": 0.005}
+    if plate == "single sheet":
+        model = model_of(patch([0, 0, 0], Y))
+    else:
+        model = box_at(y0[plate], (0.03, 0.002, 0.03))
+    for motion in (False, True):
+        g = grasp(np.eye(3), [0, 0, 0], 0.08, 0.0, motion=motion)
+        assert force_closure_coefficient(g, moved(model) if motion else model).tolist() == [expected]
+
+
+# The cylinder of the chord cases (r = 0.03 on the z axis), chord at x = e = r sin(phi), with the grasp's
+# centre moved along the chord to y = o, w = 0.10 (jaws from s = +-0.05). The chord crosses the surface at
+# y = +-h, h = r cos(phi), i.e. at s = h - o and s = -h - o, with the normals of the centred chord (angle phi
+# to the chord, so the centred S_fc). phi = 42 deg: h = 0.03 * 0.7431 = 0.02229 (e = 0.02007), S_fc 1.0.
+@pytest.mark.parametrize(
+    "offset, expected",
+    [
+        (0.0, 1.0),  # s = +-0.02229: one crossing per half -> 1.0 (38.66 < 42 <= 45)
+        (0.02, 1.0),  # s = +0.00229 (jaw 1), -0.04229 (jaw 2) -> 1.0
+        (-0.02, 1.0),  # s = +0.04229, -0.00229 -> 1.0
+        (0.025, 2.0),  # s = -0.00271, -0.04729: both in jaw 2's half, jaw 1 meets nothing -> 2 (was 1.0)
+        (-0.025, 2.0),  # s = +0.04729, +0.00271: both in jaw 1's half -> 2 (was 1.0)
+    ],
+)
+def test_force_closure_on_an_off_centre_cylinder(offset: float, expected: float):
+    """A chord of the cylinder at 42 deg, the grasp's centre slid along it: the same contacts score the
+    same while the centre lies between them, and 2 once both lie on one side of it."""
+    r, phi = 0.03, np.deg2rad(42)
+    model = model_of(cylinder_side(r, 0.1))
+    assert next_mu(phi) == 1.0
+    g = grasp(np.eye(3), [r * np.sin(phi), offset, 0], 0.10, 0.0)
+    assert force_closure_coefficient(g, model).tolist() == [expected]
+
+
 # ----- the score formula and the mean ---------------------------------------------------------------
 BOX = (0.10, 0.06, 0.08)  # top face z = 0.04
 TOP = (0.0, 0.0, 0.04)

@@ -252,11 +252,15 @@ def reference_scores(g: GraspSet, points: np.ndarray, normals: np.ndarray, radiu
         inside = (p[:, 0] >= 0) & (p[:, 0] <= d) & (np.abs(p[:, 1]) <= w / 2) & (np.abs(p[:, 2]) <= h / 2)
         s_n.append(int(np.sum(inside & (np.abs(normals @ R[:, 0]) > np.cos(np.deg2rad(30)) + 1e-12))))
         on = np.flatnonzero(((p[:, 0] - d) ** 2 + p[:, 2] ** 2 <= radius**2) & (np.abs(p[:, 1]) <= w / 2))
-        if len(on) == 0 or p[on, 1].max() == p[on, 1].min():
+        # Each jaw travels from its own end to the centre (SPEC.md since issue 7; before, jaw 1 took the
+        # largest s anywhere in [-w/2, w/2] and jaw 2 the smallest, so both could sit on one side):
+        # jaw 1 the largest s in [0, w/2], jaw 2 the smallest in [-w/2, 0]; none on a side -> 2.
+        upper, lower = p[on, 1][p[on, 1] >= 0], p[on, 1][p[on, 1] <= 0]
+        if len(upper) == 0 or len(lower) == 0 or upper.max() == lower.min():
             s_fc.append(2.0)
             continue
         alpha = 0.0
-        for s in (p[on, 1].max(), p[on, 1].min()):  # each jaw's contact, on the closing line
+        for s in (upper.max(), lower.min()):  # each jaw's contact, on the closing line
             contact = t + d * R[:, 0] + s * R[:, 1]
             n = normals[np.linalg.norm(points - contact, axis=1) <= radius].sum(axis=0)
             n = n / np.linalg.norm(n) if np.linalg.norm(n) > 1e-9 else n
@@ -286,7 +290,9 @@ def random_surface_grasps(points: np.ndarray, normals: np.ndarray, n: int, seed:
 def test_matches_brute_force_on_random_grasps(category):
     points, normals = make_object(category, 0).surface_points(spacing=0.001)
     model = ObjectModelPoints(points, normals)
-    g = random_surface_grasps(points, normals, 60, seed=1)
+    # 200 grasps (60 before issue 7): with each jaw stopping at the centre, 60 gave the crackers box only
+    # 2 force-closure grasps, too few for the check below to mean anything; 200 give it 10
+    g = random_surface_grasps(points, normals, 200, seed=1)
     s_n, s_fc = reference_scores(g, points, normals)
     assert np.array_equal(normal_aligned_count(g, model), s_n) and s_n.max() > 0
     assert np.array_equal(force_closure_coefficient(g, model), s_fc) and (s_fc < 2).sum() > 5

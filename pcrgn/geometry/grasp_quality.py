@@ -1,4 +1,4 @@
-"""The MRGNC grasp metric (SPEC.md, "Scores" -> "Grasp"), shared by the benchmark and the grasp labels.
+"""The MRGNC grasp metric (docs/rules.md, "Scores" -> "Grasp"), shared by the benchmark and the grasp labels.
 
 Each grasp scores `C * (14 * min(S_n / 500, 1) + 20 * (2 - S_fc))`:
 - `C`: graspnetAPI's ModelFreeCollisionDetector on the model points voxel-downsampled at 0.01 m;
@@ -7,10 +7,14 @@ Each grasp scores `C * (14 * min(S_n / 500, 1) + 20 * (2 - S_fc))`:
 - `S_n`: the model points in the closing volume whose normal is within 30 deg of the approach line.
 
 Contacts are found on the dense model points, not on a mesh or an SDF: the points within
-`line_radius` of the closing line are the line's "surface"; a jaw touches at the extreme one along
-its travel, the contact lies on the line at that coordinate (as dexnet's line search puts it), and
-its normal is the renormalised mean of the model normals within `line_radius` of that point.
-The default 0.002 m suits models about 1 mm apart (SPEC.md); use ~1.5-2x the spacing otherwise.
+`line_radius` of the closing line are the line's "surface". Each jaw travels only from its own
+end to the centre of the line (dexnet's close_fingers) and touches the first of those points it
+meets: jaw 1 the largest coordinate s in [0, w/2], jaw 2 the smallest in [-w/2, 0]. A jaw that
+meets none before the centre gives no contact, and the grasp is not force-closure; a point at the
+centre belongs to both travels. The contact lies on the line at that coordinate (as dexnet's line
+search puts it), and its normal is the renormalised mean of the model normals within
+`line_radius` of that point. The default 0.002 m suits models about 1 mm apart (docs/rules.md);
+use ~1.5-2x the spacing otherwise.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ _COS_TOL = 1e-12  # an angle of exactly 30 deg (common on faceted models) is out
 S_N_CAP = 500
 MAX_GRASPS = 10
 _ANGLE_TOL = 1e-9  # rad: float slack so an angle exactly at arctan(mu) passes, as intended
+_CENTRE_TOL = 1e-9  # m: a surface this close to the centre is at it, for both jaws, whatever the rounding
 _CELL_SN = 0.01  # m: cube size of the KD-tree cover of S_n's closing volume
 _CHUNK_GRASPS = 512  # grasps per batch (bounds the memory of the grasp-point pairs)
 _CHUNK_PAIRS = 4_000_000  # grasp-point pairs per batch of the dense collision test
@@ -220,17 +225,49 @@ def _contact_normals(model: ObjectModelPoints, contacts: np.ndarray, radius: flo
     return np.divide(sums, norms, out=np.zeros_like(sums), where=norms > 1e-9)
 
 
+def _jaw_contacts(
+    model: ObjectModelPoints, rot: np.ndarray, t: np.ndarray, w: np.ndarray, d: np.ndarray, line_radius: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(s1, s2), (n,) each: where jaw 1 and jaw 2 meet the surface on the closing axis, nan where they do not.
+
+    The line's "surface" is the model points within `line_radius` of the closing line through
+    t + d * a with |s| <= w/2. Jaw 1 travels from s = +w/2 down to the centre s = 0 and stops at the
+    first of them, the largest s in [0, w/2]; jaw 2 from -w/2 up to the centre, the smallest s in
+    [-w/2, 0]. The centre ends both travels and belongs to both (within _CENTRE_TOL, so that rounding
+    in a moved frame does not decide), so a face lying exactly at the centre is met by the jaw on its
+    open side.
+    """
+    n = len(w)
+    r = np.full_like(w, line_radius)
+    lo = np.stack([d - r, -w / 2, -r], axis=1)
+    hi = np.stack([d + r, w / 2, r], axis=1)
+    g, _, local = _box_pairs(model, rot, t, lo, hi, 2 * line_radius)
+    s = local[:, 1]
+    on = ((local[:, 0] - d[g]) ** 2 + local[:, 2] ** 2 <= line_radius**2) & (np.abs(s) <= w[g] / 2)
+    g, s = g[on], s[on]
+    s1, s2 = np.full(n, -np.inf), np.full(n, np.inf)
+    upper, lower = s >= -_CENTRE_TOL, s <= _CENTRE_TOL
+    np.maximum.at(s1, g[upper], s[upper])
+    np.minimum.at(s2, g[lower], s[lower])
+    return np.where(np.isfinite(s1), s1, np.nan), np.where(np.isfinite(s2), s2, np.nan)
+
+
 def force_closure_coefficient(
     grasps: GraspSet, model: ObjectModelPoints, gripper: GripperModel = GripperModel(), line_radius: float = LINE_RADIUS
 ) -> np.ndarray:
     """(N,) S_fc: the smallest mu of FRICTION_COEFFICIENTS at which the grasp is force-closure, else 2.
 
-    The closing line passes through t + depth * a along b; jaw 1 closes from +w/2 toward -b and
-    meets the surface at the largest coordinate s in [-w/2, w/2] of the model points within
-    `line_radius` of the line, jaw 2 at the smallest. No point, or one s for both jaws -> 2.
-    Both contacts lie on the line (at those coordinates), so the line between them is b, and the
-    antipodal test at mu is arccos(|n_i . b|) <= arctan(mu) for both contact normals n_i, each the
-    mean model normal within `line_radius` of its contact. `gripper` is unused (API symmetry).
+    The closing line passes through t + depth * a along b. Each jaw travels only from its own end
+    to the centre (dexnet's close_fingers): jaw 1 from +w/2 toward -b meets the surface at the
+    largest coordinate s in [0, w/2] of the model points within `line_radius` of the line, jaw 2
+    from -w/2 at the smallest s in [-w/2, 0] (`_jaw_contacts`). A jaw that meets nothing before
+    the centre gives no contact, so an object lying wholly on one side of the centre scores 2.
+    A point exactly at the centre belongs to both travels: a plate there is met on each face by
+    the jaw on that side. Two contacts at the same s (a single point or a single sheet of points
+    at the centre) are no grasp either: the line between them is undefined (dexnet's same-point
+    rule). Otherwise both contacts lie on the line, so the line between them is b, and the
+    antipodal test at mu is arccos(|n_i . b|) <= arctan(mu) for both contact normals n_i, each
+    the mean model normal within `line_radius` of its contact. `gripper` is unused (API symmetry).
     """
     grasps = _checked(grasps)
     if line_radius <= 0:
@@ -239,28 +276,14 @@ def force_closure_coefficient(
     mus = np.array(FRICTION_COEFFICIENTS)
     for sl in _chunks(len(grasps)):
         rot, t, w, d = grasps.rotations[sl], grasps.translations[sl], grasps.widths[sl], grasps.depths[sl]
-        r = np.full_like(w, line_radius)
-        lo = np.stack([d - r, -w / 2, -r], axis=1)
-        hi = np.stack([d + r, w / 2, r], axis=1)
-        g, _, local = _box_pairs(model, rot, t, lo, hi, 2 * line_radius)
-        s = local[:, 1]
-        on = ((local[:, 0] - d[g]) ** 2 + local[:, 2] ** 2 <= line_radius**2) & (np.abs(s) <= w[g] / 2)
-        g, s = g[on], s[on]
-        if len(g) == 0:
+        s1, s2 = _jaw_contacts(model, rot, t, w, d, line_radius)
+        gg = np.flatnonzero(s1 - s2 > _CENTRE_TOL)  # both jaws met the surface, at distinct points
+        if len(gg) == 0:
             continue
-        order = np.lexsort((s, g))
-        g, s = g[order], s[order]
-        first = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
-        last = np.r_[first[1:] - 1, len(g) - 1]
-        gg = g[first]
-        apart = s[last] > s[first]
-        if not np.any(apart):
-            continue
-        gg, first, last = gg[apart], first[apart], last[apart]
         m = len(gg)
         centre = t[gg] + d[gg, None] * rot[gg, :, 0]
         b = rot[gg, :, 1]
-        contacts = np.concatenate([centre + s[last, None] * b, centre + s[first, None] * b])
+        contacts = np.concatenate([centre + s1[gg, None] * b, centre + s2[gg, None] * b])
         # The jaw's own model point lies within line_radius of its contact; the slack keeps it in.
         normals = _contact_normals(model, contacts, line_radius * (1 + 1e-9))
         cos = np.minimum(np.abs(np.einsum("ni,ni->n", normals[:m], b)), np.abs(np.einsum("ni,ni->n", normals[m:], b)))
