@@ -100,6 +100,9 @@ def eval_command(
         "--segmentation/--no-segmentation",
         help="Allow ground-truth segmentation (default: the track's MRGNC channel).",
     ),
+    segmenter: str = typer.Option(
+        None, help="ground-truth | learned (agents with a choice; default: ground truth where the track allows it)."
+    ),
     workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
     out: Path = typer.Option(Path("out/results.json"), help="Results JSON (resumed when it exists)."),
@@ -113,10 +116,13 @@ def eval_command(
     from pcrgn.bench.run import EvalConfig
 
     try:
-        config = EvalConfig(agent, track, rules, clock, segmentation)
-        from pcrgn.agents import make_agent
+        config = EvalConfig(agent, track, rules, clock, segmentation, segmenter)
+        from pcrgn.agents import SEGMENTER_AGENTS, make_agent
+        from pcrgn.perception.registry import shared_segmenter
 
-        make_agent(agent)
+        make_agent(agent, segmenter)
+        if agent in SEGMENTER_AGENTS and (segmenter or ("learned" if not config.segmentation_allowed else None)):
+            shared_segmenter(segmenter or "learned")  # missing or damaged weights fail here, before any episode
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
     result = evaluate(config, _pairs(split, seeds, episodes), out, workers, address)
@@ -217,6 +223,105 @@ def seg_collect(
     console.print(
         f"{len(run['collected'])} scenes collected in {run['seconds']:.0f} s; "
         f"fewest images of an object category: {stats['min_object_images']}; wrote {out}/annotations.json, stats.json"
+    )
+
+
+@seg_app.command("train")
+def seg_train(
+    data: Path = typer.Option(..., help="Collected training set (pcrgn seg collect --split train)."),
+    val: Path = typer.Option(..., help="Collected validation set (pcrgn seg collect --split val)."),
+    out: Path = typer.Option(..., help="Run folder: config, log, checkpoints, best.pt, curves.png; resumed."),
+    steps: int = typer.Option(6000, help="Optimiser steps in all (raise it to extend a finished run)."),
+    batch_size: int = typer.Option(8, help="Images per step."),
+    lr: float = typer.Option(2e-3, help="Peak learning rate (AdamW, warm-up then cosine)."),
+    width: int = typer.Option(16, help="Backbone width (first-stage channels)."),
+    fpn_channels: int = typer.Option(64, help="FPN, protonet and head channels."),
+    input_height: int = typer.Option(240, help="Network input height (px)."),
+    input_width: int = typer.Option(320, help="Network input width (px)."),
+    eval_every: int = typer.Option(500, help="Steps between validations (mask AP)."),
+    checkpoint_every: int = typer.Option(100, help="Steps between checkpoints."),
+    threads: int = typer.Option(2, help="Torch CPU threads."),
+    seed: int = typer.Option(0, help="Seed of the initial weights and the batches."),
+) -> None:
+    """Train the YOLACT-style segmenter; resumable, validated, logged to OUT/log.txt."""
+    from pcrgn.perception.learned.model import YolactConfig
+    from pcrgn.perception.learned.train import TrainConfig, train
+
+    try:
+        model = YolactConfig(width=width, fpn_channels=fpn_channels, input_height=input_height, input_width=input_width)
+        config = TrainConfig(
+            steps=steps,
+            batch_size=batch_size,
+            lr=lr,
+            eval_every=eval_every,
+            checkpoint_every=checkpoint_every,
+            threads=threads,
+            seed=seed,
+            model=model,
+        )
+        summary = train(data, val, out, config)
+    except (ValueError, FileNotFoundError) as error:
+        raise typer.BadParameter(str(error)) from None
+    typer.echo(f"best validation mask AP {summary['best_val_ap']:.3f} after {summary['steps']} steps; wrote {out}")
+
+
+@seg_app.command("export")
+def seg_export(
+    weights: Path = typer.Option(..., help="Trained weights (a run's best.pt)."),
+    val: Path = typer.Option(..., help="Collected views to time the backends on (e.g. the val set)."),
+    out: Path = typer.Option(Path("pcrgn/perception/learned/shipped"), help="Folder for segmenter.pt/.onnx/.json."),
+) -> None:
+    """Ship weights: the checked .pt, its ONNX graph, and a manifest with the faster backend."""
+    import sys
+
+    from pcrgn.perception.learned.report import collected_views, export
+    from pcrgn.perception.learned.weights import WeightsError
+
+    try:
+        images, _, _ = collected_views(val)
+        result = export(weights, out, images[:: max(len(images) // 20, 1)][:20], "pcrgn " + " ".join(sys.argv[1:]))
+    except (WeightsError, FileNotFoundError) as error:
+        raise typer.BadParameter(str(error)) from None
+    typer.echo(
+        f"torch {result['torch_ms']} ms, ONNX Runtime {result['onnxruntime_ms']} ms per 640x480 frame "
+        f"(outputs agree: {result['agree']}); default backend: {result['backend']}; wrote {out}"
+    )
+
+
+@seg_app.command("eval")
+def seg_eval(
+    split: str = typer.Option(None, help="Render this split's views: train | val | test."),
+    seeds: str = typer.Option(None, help="Render these scenes' views (comma-separated seeds)."),
+    data: Path = typer.Option(None, help="A collected folder instead of rendering."),
+    weights: Path = typer.Option(None, help="Weights file (default: the shipped segmenter)."),
+    backend: str = typer.Option("auto", help="auto | torch | onnxruntime."),
+    out: Path = typer.Option(Path("out/seg_eval.json"), help="Results JSON (ap, ap50, ap75, per category, latency)."),
+    picture: Path = typer.Option(None, help="PNG of predictions beside ground truth (default: beside --out)."),
+) -> None:
+    """COCO mask AP of the learned segmenter over the object categories, per category, and its latency."""
+    import json
+
+    from pcrgn.perception.learned.report import collected_views, evaluate_segmenter, rendered_views, save_predictions
+    from pcrgn.perception.learned.runtime import LearnedSegmenter
+    from pcrgn.perception.learned.weights import WeightsError
+
+    if data is not None and (split or seeds):
+        raise typer.BadParameter("give --data, or one of --split / --seeds, not both")
+    scenes = None if data is not None else _scene_seeds(split, seeds)
+    try:
+        LearnedSegmenter(weights, backend=backend)  # a bad weights file fails before any rendering
+        images, entries, annotations = collected_views(data) if data is not None else rendered_views(scenes)
+        result = evaluate_segmenter(weights, backend, images, entries, annotations, scenes[0] if scenes else None)
+    except (WeightsError, ValueError, FileNotFoundError) as error:
+        raise typer.BadParameter(str(error)) from None
+    result["source"] = {"data": str(data)} if data is not None else {"split": split, "seeds": scenes}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2))
+    picture = picture or out.with_suffix(".png")
+    save_predictions(picture, LearnedSegmenter(weights, backend=backend), images, entries, annotations)
+    typer.echo(
+        f"mask AP {result['ap']:.3f}  AP50 {result['ap50']:.3f}  AP75 {result['ap75']:.3f} "
+        f"over {result['images']} views; latency {result['latency']}; wrote {out}, {picture}"
     )
 
 

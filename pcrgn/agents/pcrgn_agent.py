@@ -35,7 +35,8 @@ from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.object_map import ObservedObject
 from pcrgn.perception.pipeline import Perception
-from pcrgn.perception.segmenter import Detection, GroundTruthSegmenter, Segmenter
+from pcrgn.perception.registry import check_segmenter, shared_segmenter
+from pcrgn.perception.segmenter import Detection, Segmenter
 from pcrgn.search.priors import load_priors
 from pcrgn.search.rspc import RSPC, approach_pose
 from pcrgn.sim.planner import UnreachableGoal
@@ -72,24 +73,27 @@ class PcrgnAgent(Agent):
 
     def __init__(
         self,
-        segmenter: Segmenter | None = None,
+        segmenter: Segmenter | str | None = None,
         detector: GraspDetector | None = None,
         cluster: bool = True,
         seed: int = 0,
     ):
-        self.segmenter = segmenter or GroundTruthSegmenter()
+        """`segmenter`: a Segmenter, a registered name, or None for the track's own: ground truth
+        where the track gives masks, the learned segmenter where it does not."""
+        self.segmenter_choice = check_segmenter(segmenter) if isinstance(segmenter, str) else segmenter
         self.detector = detector or AntipodalDetector()
         self.cluster = cluster
         self.seed = seed
 
     def reset(self, task) -> None:
         super().reset(task)
-        self.perception = Perception(self.segmenter, cluster=self.cluster)
         self.rng = np.random.default_rng([self.seed, task.scene_seed, task.episode_seed])
 
     # ----- the state machine ------------------------------------------------------------------
     def run(self, client: Client) -> None:
         self.client = client
+        self.segmenter = self._segmenter_for(client)
+        self.perception = Perception(self.segmenter, cluster=self.cluster)
         self.costmap = client.cost_map()
         self.rooms = client.rooms()
         target = self.navigate()
@@ -169,6 +173,12 @@ class PcrgnAgent(Agent):
         return self.client.request_place()
 
     # ----- perception -------------------------------------------------------------------------
+    def _segmenter_for(self, client: Client) -> Segmenter:
+        choice = self.segmenter_choice
+        if isinstance(choice, Segmenter):
+            return choice
+        return shared_segmenter(choice or ("ground-truth" if client.segmentation_allowed else "learned"))
+
     def look_around(self, pans: tuple[float, ...], tilt: float) -> None:
         for pan in pans:
             self.client.look(pan, tilt)

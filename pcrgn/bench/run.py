@@ -24,6 +24,7 @@ from pcrgn.bench.rules import (
 )
 from pcrgn.bench.tasks import make_task
 from pcrgn.geometry.frame import Frame
+from pcrgn.perception.registry import check_segmenter
 from pcrgn.sim.house.generate import validate_seed
 from pcrgn.sim.world import World
 
@@ -42,11 +43,15 @@ class EvalConfig:
     """realtime (simulated + agent compute time) | sim (simulated only, reproducible)."""
     segmentation: bool | None = None
     """Ground-truth segmentation allowed; None takes the track's MRGNC channel default."""
+    segmenter: str | None = None
+    """A registered segmenter for agents that take one; None lets the agent choose by the track."""
 
     def __post_init__(self) -> None:
         check_choice(self.track, TRACKS, "track")
         check_choice(self.rules, RULES, "rules")
         check_choice(self.clock, CLOCKS, "clock")
+        if self.segmenter is not None:
+            check_segmenter(self.segmenter)
 
     @property
     def segmentation_allowed(self) -> bool:
@@ -59,7 +64,7 @@ class EvalConfig:
             "rules": self.rules,
             "clock": self.clock,
             "segmentation": self.segmentation_allowed,
-        }
+        } | ({"segmenter": self.segmenter} if self.segmenter is not None else {})
 
 
 def run_episode(
@@ -77,7 +82,7 @@ def run_episode(
     """
     scene_seed, episode_seed = validate_seed(scene_seed, "scene_seed"), validate_seed(episode_seed, "episode_seed")
     world = world or World()
-    agent = agent or make_agent(config.agent)
+    agent = agent or make_agent(config.agent, config.segmenter)
     task, target = make_task(world.load(scene_seed), episode_seed)
     rules = Rules(config.rules)
     episode = Episode(world, task, target, rules, config.clock, config.segmentation_allowed)
@@ -107,6 +112,7 @@ def run_episode(
         "target": {"category": task.target_category, "room": task.target_room, "index": target},
         "goal_room": task.goal_room,
         "privileged": agent.privileged,
+        "segmenter": getattr(getattr(agent, "segmenter", None), "name", None),
         "total": scores[config.track],
         "tracks": scores,
         "search": search_score(log.t_search, rules),

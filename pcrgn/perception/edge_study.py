@@ -4,11 +4,14 @@ What it measures: for every graspable object seen with at least `min_pixels` pix
 frame, its exact ground-truth mask is dilated by k pixels (8-connected, a 3x3 square per step:
 a k-pixel band of bleed all round), back-projected, and its centroid compared, with and without
 `dominant_cluster`, against (a) the exact mask's cloud centroid (the bleed error alone) and (b)
-the object's true centre (what navigation uses; adds the visible-surface bias). What is
+the object's true centre (what navigation uses; adds the visible-surface bias). With a
+`segmenter`, its own masks are a further row ("learned"): for each object, the detection of its
+category that overlaps the exact mask best (IoU >= 0.5; the rest count as missed). What is
 randomised: per view, an object to face and a reachable base pose 1-3.5 m from it (2-D),
 head tilted onto it. Deterministic from the scene seeds and `seed`. Train scenes by default.
 
     python -m pcrgn.perception.edge_study --scenes 0,1,2,3,4,5,6,7 --out out/edge_study.json
+    python -m pcrgn.perception.edge_study --scenes 64,65,66,67,68,69,70,71 --learned --out out/edge_learned.json
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ from pcrgn.geometry.camera import Intrinsics
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.pipeline import pixel_spacing
+from pcrgn.perception.registry import shared_segmenter
+from pcrgn.perception.segmenter import Segmenter
 from pcrgn.sim.planner import path_distances
 from pcrgn.sim.splits import split_seeds
 from pcrgn.sim.world import World, WorldConfig
@@ -46,11 +51,13 @@ def centroid_error_study(
     max_depth: float = 4.0,
     min_pixels: int = 50,
     world: World | None = None,
+    segmenter: Segmenter | None = None,
 ) -> dict:
     """Centroid errors (m) per reference, subset ("all", "small"), dilation and method.
 
     Returns {"config": ..., "count": {subset: n}, "errors": {reference: {subset: {dilation:
     {method: {"mean", "median", "p90"}}}}}}. `world` (640x480 by default) may be passed in.
+    With `segmenter`, the rows gain "learned" (its masks), and "detected" counts its matches.
     """
     world = world or World(WorldConfig(head_camera=Intrinsics.default(640, 480)))
     samples: list[dict] = []
@@ -58,11 +65,14 @@ def centroid_error_study(
         world.reset(scene, 0, allow_segmentation=True)
         rng = np.random.default_rng([seed, scene])
         for frame in _views(world, views_per_scene, rng):
-            samples.extend(_measure(world, frame, dilations, max_depth, min_pixels))
+            samples.extend(_measure(world, frame, dilations, max_depth, min_pixels, segmenter))
     subsets = {"all": samples, "small": [s for s in samples if s["pixels"] < SMALL_PIXELS]}
+    rows = [*dilations, *(["learned"] if segmenter is not None else [])]
     errors = {
         ref: {
-            name: {str(k): {m: _stats([s[(ref, k, m)] for s in subset]) for m in METHODS} for k in dilations}
+            name: {
+                str(k): {m: _stats([s[(ref, k, m)] for s in subset if (ref, k, m) in s]) for m in METHODS} for k in rows
+            }
             for name, subset in subsets.items()
         }
         for ref in REFERENCES
@@ -78,7 +88,13 @@ def centroid_error_study(
         "image": [world.config.head_camera.width, world.config.head_camera.height],
         "units": "m",
     }
-    return {"config": config, "count": {name: len(subset) for name, subset in subsets.items()}, "errors": errors}
+    result = {"config": config, "count": {name: len(subset) for name, subset in subsets.items()}, "errors": errors}
+    if segmenter is not None:
+        config["segmenter"] = segmenter.name
+        result["detected"] = {
+            name: sum(("vs_exact", "learned", "raw") in s for s in subset) for name, subset in subsets.items()
+        }
+    return result
 
 
 def _views(world: World, count: int, rng: np.random.Generator):
@@ -104,9 +120,10 @@ def _views(world: World, count: int, rng: np.random.Generator):
         yield world.sensors("head", segmentation=True)
 
 
-def _measure(world: World, frame, dilations, max_depth: float, min_pixels: int) -> list[dict]:
-    """One sample per graspable object in view: its errors per (reference, dilation, method)."""
+def _measure(world: World, frame, dilations, max_depth: float, min_pixels: int, segmenter=None) -> list[dict]:
+    """One sample per graspable object in view: its errors per (reference, dilation or "learned", method)."""
     results = []
+    detections = segmenter.detect(frame) if segmenter is not None else []
     for index in range(len(world.house.objects)):
         exact = frame.segmentation == world.house.object_instance_id(index)
         reference = masked_cloud(frame, exact, max_depth)
@@ -114,8 +131,11 @@ def _measure(world: World, frame, dilations, max_depth: float, min_pixels: int) 
             continue
         centres = {"vs_exact": reference.mean(axis=0), "vs_true": world.object_position(index)}
         sample: dict = {"pixels": int(exact.sum())}
-        for k in dilations:
-            mask = binary_dilation(exact, EIGHT, iterations=k) if k else exact
+        masks = {k: binary_dilation(exact, EIGHT, iterations=k) if k else exact for k in dilations}
+        learned = _best_match(exact, world.house.objects[index].category, detections)
+        if learned is not None:
+            masks["learned"] = learned
+        for k, mask in masks.items():
             cloud = masked_cloud(frame, mask, max_depth)
             clouds = {
                 "raw": cloud,
@@ -126,6 +146,17 @@ def _measure(world: World, frame, dilations, max_depth: float, min_pixels: int) 
                     sample[(ref, k, method)] = float(np.linalg.norm(points.mean(axis=0) - centre))
         results.append(sample)
     return results
+
+
+def _best_match(exact: np.ndarray, category: str, detections) -> np.ndarray | None:
+    """The mask of `category` that overlaps `exact` best, if its IoU is at least 0.5."""
+    best, best_iou = None, 0.5
+    for d in detections:
+        if d.category == category:
+            iou = np.logical_and(d.mask, exact).sum() / max(np.logical_or(d.mask, exact).sum(), 1)
+            if iou >= best_iou:
+                best, best_iou = d.mask, iou
+    return best
 
 
 def _stats(values: list[float]) -> dict[str, float]:
@@ -139,8 +170,9 @@ def markdown(result: dict) -> str:
     """The study as markdown tables, errors in mm."""
     lines = []
     for subset, n in result["count"].items():
+        detected = f", {result['detected'][subset]} found by the segmenter" if "detected" in result else ""
         lines += [
-            f"\n**{subset} objects (n = {n})**, centroid error in mm (mean / median / p90)\n",
+            f"\n**{subset} objects (n = {n}{detected})**, centroid error in mm (mean / median / p90)\n",
             "| reference | dilation (px) | raw | clustered |",
             "|---|---|---|---|",
         ]
@@ -158,13 +190,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--dilations", default="0,1,2,3")
     parser.add_argument("--views", type=int, default=6, help="views per scene")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--learned", action="store_true", help="add the shipped learned segmenter's masks")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
     scenes = [int(s) for s in args.scenes.split(",")]
-    train = set(split_seeds("train"))
-    if not set(scenes) <= train:
-        parser.error(f"scenes {sorted(set(scenes) - train)} are not in the train split (0..63)")
-    result = centroid_error_study(scenes, tuple(int(k) for k in args.dilations.split(",")), args.views, args.seed)
+    allowed = set(split_seeds("train")) | set(split_seeds("val"))
+    if not set(scenes) <= allowed:
+        parser.error(f"scenes {sorted(set(scenes) - allowed)} are not in the train or val split (0..79)")
+    segmenter = shared_segmenter("learned") if args.learned else None
+    dilations = tuple(int(k) for k in args.dilations.split(","))
+    result = centroid_error_study(scenes, dilations, args.views, args.seed, segmenter=segmenter)
     print(markdown(result))
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,8 @@
 """The Segmenter interface: a frame in, instance masks with categories out.
 
-`GroundTruthSegmenter` reads the simulator's segmentation (easy mode only); a learned
-segmenter slots in behind the same interface.
+`GroundTruthSegmenter` reads the simulator's segmentation (easy mode only); the learned one,
+`pcrgn.perception.learned.runtime.LearnedSegmenter`, sits behind the same interface. Both are
+registered by name in `pcrgn.perception.registry`.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ class Detection:
 class Segmenter(ABC):
     """Instance segmentation of one RGB-D frame."""
 
+    name: str = "segmenter"
+    """The name it is registered under (recorded in results)."""
     needs_ground_truth: bool = False
     """True when the segmenter reads the frame's ground-truth segmentation."""
 
@@ -40,6 +43,7 @@ class Segmenter(ABC):
 class GroundTruthSegmenter(Segmenter):
     """The simulator's instance segmentation, as MRGNC's easy mode gives it."""
 
+    name = "ground-truth"
     needs_ground_truth = True
 
     def __init__(self, min_pixels: int = 20):

@@ -1,0 +1,37 @@
+"""From the agent's frames to the network's resolution and back (numpy only).
+
+The collector stores images exactly as the runtime will feed them, so train and test see the
+same resampling.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def downsample_rgb(rgb: np.ndarray, factor: int) -> np.ndarray:
+    """(H/f, W/f, 3) uint8: the mean of each f x f block (H and W must divide by f)."""
+    if factor == 1:
+        return rgb
+    h, w, c = rgb.shape
+    if h % factor or w % factor:
+        raise ValueError(f"image {w}x{h} does not divide by the downsampling factor {factor}")
+    blocks = rgb.reshape(h // factor, factor, w // factor, factor, c).astype(np.float32)
+    return np.rint(blocks.mean(axis=(1, 3))).astype(np.uint8)
+
+
+def downsample_labels(labels: np.ndarray, factor: int) -> np.ndarray:
+    """(H/f, W/f): the label of each block's pixel nearest its centre (labels are never mixed)."""
+    if factor == 1:
+        return labels
+    h, w = labels.shape
+    if h % factor or w % factor:
+        raise ValueError(f"labels {w}x{h} do not divide by the downsampling factor {factor}")
+    return labels[factor // 2 :: factor, factor // 2 :: factor]
+
+
+def upsample_mask(mask: np.ndarray, factor: int) -> np.ndarray:
+    """(H*f, W*f) bool: each network pixel repeated over its block of the agent's frame."""
+    if factor == 1:
+        return mask
+    return np.repeat(np.repeat(mask, factor, axis=0), factor, axis=1)

@@ -1,0 +1,196 @@
+"""`pcrgn seg eval` and `pcrgn seg export`: mask AP on views, latency per frame, pictures.
+
+Views come from a collected folder or are rendered on the spot by the collector's view sampler
+with no randomisation, so the test split is scored exactly as the benchmark renders it.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pcrgn.perception.learned.categories import NETWORK_SCALE, OBJECT_IDS, SEG_CATEGORIES
+from pcrgn.perception.learned.coco import decode_mask
+from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
+from pcrgn.perception.learned.image import upsample_mask
+from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
+from pcrgn.perception.learned.weights import SHIPPED, load_weights, save_weights, write_manifest
+
+
+def rendered_views(seeds: list[int]) -> tuple[list[np.ndarray], list[dict], list[dict]]:
+    """(images, COCO image entries, annotations) of the seeds' collector views, unrandomised."""
+    from pcrgn.perception.learned.collect import scene_views
+    from pcrgn.sim.world import World
+
+    world = World()
+    images, entries, annotations = [], [], []
+    for seed in seeds:
+        for view in scene_views(seed, randomize=False, world=world):
+            images.append(view.image)
+            entries.append(view.entry)
+            annotations += view.annotations
+    return images, entries, annotations
+
+
+def collected_views(folder: Path) -> tuple[list[np.ndarray], list[dict], list[dict]]:
+    """(images, COCO image entries, annotations) of a collected folder."""
+    from pcrgn.perception.learned.data import SegDataset
+
+    data = SegDataset(folder)
+    annotations = [a for info in data.images_info for a in data.annotations[info["id"]]]
+    return list(data.images), data.images_info, annotations
+
+
+def score_views(segmenter: LearnedSegmenter, images, entries, annotations) -> dict:
+    """COCO mask AP over the object categories (and per category), the network run at its own input."""
+    predictions = []
+    for image, entry in zip(images, entries):
+        predictions += detections_to_coco(entry["id"], segmenter.instances(image))
+    return mask_ap(entries, annotations, predictions)
+
+
+def frame_latency(segmenter: LearnedSegmenter, images, repeats: int = 1) -> float:
+    """Median ms of `detect` on frames at the agent's resolution (the images upsampled back)."""
+    frames = [np.repeat(np.repeat(i, NETWORK_SCALE, axis=0), NETWORK_SCALE, axis=1) for i in images]
+    segmenter.instances(frames[0])  # warm-up
+    times = []
+    for _ in range(repeats):
+        for frame in frames:
+            started = time.perf_counter()
+            segmenter.instances(frame)
+            times.append(time.perf_counter() - started)
+    return 1000 * statistics.median(times)
+
+
+def render_latency(seed: int, frames: int = 10) -> float:
+    """Median ms of one 640x480 head frame (RGB, depth, segmentation) from the simulator, for the ratio."""
+    from pcrgn.sim.world import World
+
+    world = World()
+    world.reset(seed, 0, allow_segmentation=True)
+    world.sensors("head", segmentation=True)
+    times = []
+    for i in range(frames):
+        world.look(0.3 * i, 0.45)
+        started = time.perf_counter()
+        world.sensors("head", segmentation=True)
+        times.append(time.perf_counter() - started)
+    return 1000 * statistics.median(times)
+
+
+def backends_agree(weights: Path, images, tolerance: float = 1e-3) -> tuple[bool, float]:
+    """Whether torch and ONNX Runtime give the same raw outputs (max abs difference) and detections."""
+    a, b = LearnedSegmenter(weights, backend="torch"), LearnedSegmenter(weights, backend="onnxruntime")
+    worst, same = 0.0, True
+    for image in images:
+        batch = np.ascontiguousarray(image.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
+        out_a, out_b = a._run(batch), b._run(batch)
+        worst = max(worst, max(float((out_a[k] - out_b[k]).abs().max()) for k in out_a))
+        found_a, found_b = a.instances(image), b.instances(image)
+        same &= np.array_equal(found_a.classes, found_b.classes)
+    return same and worst <= tolerance, worst
+
+
+def export(weights: Path, out: Path, images, command: str) -> dict:
+    """Copy `weights` to `out`/segmenter.pt with its ONNX graph; time torch against ONNX Runtime on
+    `images` in one run and record the faster backend (ONNX Runtime only if the outputs agree)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    model, info = load_weights(weights)
+    target = out / SHIPPED.name
+    save_weights(target, model, info)
+    export_onnx(model, target.with_suffix(".onnx"))
+    torch_ms = frame_latency(LearnedSegmenter(target, backend="torch"), images)
+    onnx_ms = frame_latency(LearnedSegmenter(target, backend="onnxruntime"), images)
+    agree, difference = backends_agree(target, images[:8])
+    backend = "onnxruntime" if agree and onnx_ms < torch_ms else "torch"
+    timing = {"torch_ms": round(torch_ms, 1), "onnxruntime_ms": round(onnx_ms, 1), "max_output_difference": difference}
+    write_manifest(target, {"backend": backend, "command": command, "info": info, "latency": timing})
+    write_manifest(target.with_suffix(".onnx"))
+    return {"backend": backend, "agree": agree, **timing}
+
+
+def save_predictions(path: Path, segmenter: LearnedSegmenter, images, entries, annotations, count: int = 4) -> Path:
+    """Ground truth beside predictions for `count` views with objects in them, each instance labelled."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    by_image: dict[int, list[dict]] = {}
+    for a in annotations:
+        by_image.setdefault(a["image_id"], []).append(a)
+    with_objects = [
+        i
+        for i, e in enumerate(entries)
+        if sum(a["category_id"] in OBJECT_IDS and not a["iscrowd"] for a in by_image.get(e["id"], [])) >= 2
+    ]
+    picks = with_objects[:: max(len(with_objects) // count, 1)][:count] or list(range(min(count, len(images))))
+    fig, axes = plt.subplots(len(picks), 2, figsize=(10, 3.8 * len(picks)), dpi=100, squeeze=False)
+    for row, i in enumerate(picks):
+        truth = [
+            (SEG_CATEGORIES[a["category_id"] - 1], decode_mask(a["segmentation"]), 1.0)
+            for a in by_image.get(entries[i]["id"], [])
+        ]
+        found = segmenter.instances(images[i])
+        predicted = [(SEG_CATEGORIES[c], m, s) for c, m, s in zip(found.classes, found.masks, found.scores)]
+        for ax, (title, items) in zip(axes[row], (("ground truth", truth), ("predicted", predicted))):
+            ax.imshow(_overlay(images[i], [m for _, m, _ in items]))
+            for name, mask, score in items:
+                rows, cols = np.nonzero(mask)
+                if len(rows) >= 12:
+                    label = name if title == "ground truth" else f"{name} {score:.2f}"
+                    ax.text(
+                        cols.mean(),
+                        rows.mean(),
+                        label,
+                        fontsize=6,
+                        color="white",
+                        ha="center",
+                        bbox={"facecolor": "black", "alpha": 0.5, "pad": 1, "lw": 0},
+                    )
+            ax.set_title(f"scene {entries[i].get('scene_seed')}, view {entries[i].get('view')}: {title}")
+            ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def _overlay(image: np.ndarray, masks: list[np.ndarray], alpha: float = 0.55) -> np.ndarray:
+    out = image.astype(float)
+    for k, mask in enumerate(masks):
+        if mask.shape != image.shape[:2]:
+            mask = upsample_mask(mask, image.shape[0] // mask.shape[0])
+        colour = np.array([(k * 97) % 255, (k * 57 + 80) % 255, (k * 151 + 40) % 255], dtype=float)
+        out[mask] = (1 - alpha) * out[mask] + alpha * colour
+    return out.astype(np.uint8)
+
+
+def evaluate_segmenter(
+    weights: Path | None, backend: str, images, entries, annotations, render_seed: int | None
+) -> dict:
+    """Everything `pcrgn seg eval` writes: AP terms, per category, latency of both backends beside the
+    renderer's frame time from the same run, and the run's settings."""
+    torch.set_num_threads(1)
+    segmenter = LearnedSegmenter(weights, backend=backend)
+    result = score_views(segmenter, images, entries, annotations)
+    sample = images[:: max(len(images) // 20, 1)][:20]
+    latency = {"frame": f"{NETWORK_SCALE * images[0].shape[1]}x{NETWORK_SCALE * images[0].shape[0]}", "threads": 1}
+    latency["torch_ms"] = round(frame_latency(LearnedSegmenter(weights, backend="torch"), sample), 1)
+    if segmenter.weights.with_suffix(".onnx").is_file():
+        latency["onnxruntime_ms"] = round(frame_latency(LearnedSegmenter(weights, backend="onnxruntime"), sample), 1)
+    if render_seed is not None:
+        latency["render_ms"] = round(render_latency(render_seed), 1)
+    return {
+        **result,
+        "images": len(images),
+        "object_instances": sum(a["category_id"] in OBJECT_IDS and not a["iscrowd"] for a in annotations),
+        "weights": str(segmenter.weights),
+        "backend": segmenter.backend,
+        "latency": latency,
+    }

@@ -1,0 +1,124 @@
+"""`LearnedSegmenter`: the trained network behind the `Segmenter` interface, on torch or ONNX Runtime.
+
+A frame at the agent's resolution is block-averaged down to the network's input, the network
+runs, and the masks are assembled at the frame's own resolution (the prototypes are upsampled,
+not the binary masks, so edges stay smooth).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pcrgn.geometry.frame import Frame
+from pcrgn.perception.learned.categories import SEG_CATEGORIES
+from pcrgn.perception.learned.image import downsample_rgb
+from pcrgn.perception.learned.model import Yolact
+from pcrgn.perception.learned.postprocess import Instances, PostprocessConfig, detect
+from pcrgn.perception.learned.weights import SHIPPED, WeightsError, check_manifest, load_weights
+from pcrgn.perception.segmenter import Detection, Segmenter
+
+BACKENDS = ("auto", "torch", "onnxruntime")
+OUTPUTS = ("classes", "boxes", "coefficients", "prototypes")
+
+
+def export_onnx(model: Yolact, path: Path) -> Path:
+    """Write the network's raw outputs as an ONNX graph at its fixed input size."""
+    c = model.config
+    model.eval()
+    dummy = torch.zeros(1, 3, c.input_height, c.input_width)
+    path = Path(path)
+    torch.onnx.export(
+        model, (dummy,), str(path), input_names=["images"], output_names=list(OUTPUTS), dynamo=False, opset_version=17
+    )
+    return path
+
+
+class _TorchBackend:
+    def __init__(self, model: Yolact, threads: int):
+        self.model, self.threads = model.eval(), threads
+
+    def __call__(self, images: np.ndarray) -> dict[str, torch.Tensor]:
+        torch.set_num_threads(self.threads)
+        with torch.no_grad():
+            return self.model(torch.from_numpy(images))
+
+
+class _OnnxBackend:
+    def __init__(self, path: Path, threads: int):
+        import onnxruntime
+
+        check_manifest(path)
+        options = onnxruntime.SessionOptions()
+        options.intra_op_num_threads = threads
+        options.inter_op_num_threads = 1
+        try:
+            self.session = onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        except Exception as error:
+            raise WeightsError(f"ONNX graph {path} cannot be loaded ({type(error).__name__}: {error})") from None
+
+    def __call__(self, images: np.ndarray) -> dict[str, torch.Tensor]:
+        outputs = self.session.run(list(OUTPUTS), {"images": images})
+        return {name: torch.from_numpy(value) for name, value in zip(OUTPUTS, outputs)}
+
+
+class LearnedSegmenter(Segmenter):
+    """The YOLACT-style segmenter trained by `pcrgn seg train`; needs no ground truth."""
+
+    name = "learned"
+    needs_ground_truth = False
+
+    def __init__(
+        self,
+        weights: Path | None = None,
+        backend: str = "auto",
+        postprocess: PostprocessConfig = PostprocessConfig(),
+        threads: int = 1,
+    ):
+        """`weights`: a weights file (default: the shipped one). `backend`: torch, onnxruntime, or
+        auto (ONNX Runtime when an ONNX graph sits beside the weights, as for the shipped ones).
+        `threads`: CPU threads for inference (1 leaves the other core to the simulator)."""
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
+        self.weights = Path(weights) if weights is not None else SHIPPED
+        self.model, self.info = load_weights(self.weights)
+        self.postprocess = postprocess
+        onnx_path = self.weights.with_suffix(".onnx")
+        if backend == "auto":  # the backend `pcrgn seg export` measured faster, else ONNX Runtime if exported
+            measured = check_manifest(self.weights).get("backend")
+            backend = measured or ("onnxruntime" if onnx_path.is_file() else "torch")
+        if backend == "onnxruntime" and not onnx_path.is_file():
+            raise WeightsError(f"no ONNX graph beside {self.weights}: run `pcrgn seg export` first")
+        self.backend = backend
+        self._run = _OnnxBackend(onnx_path, threads) if backend == "onnxruntime" else _TorchBackend(self.model, threads)
+        self.seconds: list[float] = []
+        """Wall time of each `detect` call (network and post-processing)."""
+
+    @property
+    def input_size(self) -> tuple[int, int]:
+        return self.model.config.input_height, self.model.config.input_width
+
+    def instances(self, rgb: np.ndarray) -> Instances:
+        """Detections in an (H, W, 3) uint8 image whose size is a whole multiple of the network's input;
+        masks and boxes at the image's own resolution."""
+        h, w = self.input_size
+        factor = rgb.shape[1] // w
+        if factor < 1 or rgb.shape[0] != h * factor or rgb.shape[1] != w * factor:
+            raise ValueError(
+                f"image {rgb.shape[1]}x{rgb.shape[0]} is not a whole multiple of the segmenter's input {w}x{h}"
+            )
+        small = downsample_rgb(rgb, factor)
+        images = np.ascontiguousarray(small.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
+        outputs = self._run(images)
+        return detect(outputs, self.model.anchors, rgb.shape[:2], self.postprocess)[0]
+
+    def detect(self, frame: Frame) -> list[Detection]:
+        started = time.perf_counter()
+        found = self.instances(frame.rgb)
+        self.seconds.append(time.perf_counter() - started)
+        return [
+            Detection(SEG_CATEGORIES[int(c)], m, float(s)) for c, s, m in zip(found.classes, found.scores, found.masks)
+        ]

@@ -1,0 +1,221 @@
+"""Training of the segmenter: resumable, validated, logged (`pcrgn seg train`).
+
+A run folder holds `config.json`, `log.txt`, `checkpoint.pt` (everything needed to resume,
+written atomically every `checkpoint_every` steps), `best.pt` (the weights with the best
+validation mask AP so far), `history.json` and `curves.png`. The batch of step s is drawn from
+`np.random.default_rng([seed, s])`, so a resumed run sees exactly the batches it would have.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pcrgn.perception.learned.data import SegDataset, collate
+from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
+from pcrgn.perception.learned.loss import LossConfig, yolact_loss
+from pcrgn.perception.learned.model import Yolact, YolactConfig
+from pcrgn.perception.learned.postprocess import PostprocessConfig, detect
+from pcrgn.perception.learned.weights import save_weights
+
+LOSS_TERMS = ("classes", "boxes", "masks", "semantic", "total")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How a segmenter is trained."""
+
+    steps: int = 6000
+    batch_size: int = 8
+    lr: float = 2e-3
+    """Peak AdamW learning rate, after a linear warm-up, decayed by a cosine to 5% of it."""
+    weight_decay: float = 5e-4
+    warmup: int = 200
+    checkpoint_every: int = 100
+    eval_every: int = 500
+    val_limit: int = 300
+    """Validation images scored at each evaluation (the first ones of the val set)."""
+    log_every: int = 20
+    seed: int = 0
+    threads: int = 2
+    """Torch CPU threads."""
+    model: YolactConfig = field(default_factory=YolactConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+
+    def __post_init__(self):
+        for name in ("steps", "batch_size", "checkpoint_every", "eval_every", "val_limit", "log_every", "threads"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"TrainConfig.{name} must be at least 1, got {getattr(self, name)}")
+        if self.lr <= 0 or self.warmup < 0:
+            raise ValueError("lr must be positive and warmup non-negative")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def learning_rate(config: TrainConfig, step: int) -> float:
+    if step < config.warmup:
+        return config.lr * (step + 1) / config.warmup
+    progress = (step - config.warmup) / max(config.steps - config.warmup, 1)
+    return config.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
+
+
+class Run:
+    """A run folder: its log, atomic checkpoint writes, and the guard against resuming another run."""
+
+    def __init__(self, folder: Path, config: TrainConfig):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        saved = self.folder / "config.json"
+        mine = config.to_dict()
+        if saved.exists():
+            theirs = json.loads(saved.read_text())
+            differ = sorted(k for k in mine if k != "steps" and theirs.get(k) != json.loads(json.dumps(mine[k])))
+            if differ:
+                raise ValueError(
+                    f"{self.folder} holds a run with another config ({', '.join(differ)}); use a new --out"
+                )
+        saved.write_text(json.dumps(mine, indent=2))
+
+    def log(self, line: str) -> None:
+        stamped = f"{time.strftime('%Y-%m-%d %H:%M:%S')} {line}"
+        print(stamped, flush=True)
+        with open(self.folder / "log.txt", "a") as f:
+            f.write(stamped + "\n")
+
+    def save(self, name: str, payload: dict) -> None:
+        tmp = self.folder / f".{name}.tmp"
+        torch.save(payload, tmp)
+        os.replace(tmp, self.folder / name)
+
+
+def batch_for(dataset: SegDataset, config: TrainConfig, step: int):
+    rng = np.random.default_rng([config.seed, step])
+    indices = rng.choice(len(dataset), size=min(config.batch_size, len(dataset)), replace=False)
+    return collate([dataset.sample(int(i), rng) for i in indices])
+
+
+def validate(model: Yolact, dataset: SegDataset, limit: int, post: PostprocessConfig = PostprocessConfig()) -> dict:
+    """Mask AP over the object categories on the first `limit` images of `dataset`."""
+    model.eval()
+    predictions = []
+    count = min(limit, len(dataset))
+    with torch.no_grad():
+        for start in range(0, count, 8):
+            images = torch.stack([dataset.sample(i)[0] for i in range(start, min(start + 8, count))])
+            outputs = model(images)
+            for offset, instances in enumerate(detect(outputs, model.anchors, images.shape[-2:], post)):
+                predictions += detections_to_coco(dataset.images_info[start + offset]["id"], instances)
+    model.train()
+    infos = dataset.images_info[:count]
+    annotations = [a for info in infos for a in dataset.annotations[info["id"]]]
+    return mask_ap(infos, annotations, predictions)
+
+
+def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConfig()) -> dict:
+    """Train (or resume) a run in `out`; returns the run's summary (best val AP, steps, wall time)."""
+    torch.set_num_threads(config.threads)
+    run = Run(out, config)
+    train_set, val_set = SegDataset(data), SegDataset(val_data, limit=config.val_limit)
+    torch.manual_seed(config.seed)  # the initial weights
+    model = Yolact(config.model)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    state = {"step": 0, "history": {"loss": [], "val": []}, "best_ap": -1.0, "wall": 0.0}
+    checkpoint = run.folder / "checkpoint.pt"
+    if checkpoint.exists():
+        saved = torch.load(checkpoint, weights_only=False)
+        model.load_state_dict(saved["model"])
+        optimiser.load_state_dict(saved["optimiser"])
+        torch.set_rng_state(saved["torch_rng"])
+        state = saved["state"]
+        run.log(f"resumed at step {state['step']}")
+    else:
+        run.log(f"training {len(train_set)} images, validating on {len(val_set)}; config in config.json")
+    running = dict.fromkeys(LOSS_TERMS, 0.0)
+    started = time.perf_counter() - state["wall"]
+    while state["step"] < config.steps:
+        step = state["step"]
+        for group in optimiser.param_groups:
+            group["lr"] = learning_rate(config, step)
+        images, targets = batch_for(train_set, config, step)
+        generator = torch.Generator().manual_seed(config.seed * 1_000_003 + step)
+        terms = yolact_loss(model(images), model.anchors, targets, config.loss, generator)
+        optimiser.zero_grad()
+        terms["total"].backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+        optimiser.step()
+        for k in LOSS_TERMS:
+            running[k] += float(terms[k].detach())
+        state["step"] = step = step + 1
+        state["wall"] = time.perf_counter() - started
+        if step % config.log_every == 0 or step == config.steps:
+            n = config.log_every if step % config.log_every == 0 else step % config.log_every
+            means = {k: running[k] / n for k in LOSS_TERMS}
+            state["history"]["loss"].append({"step": step, **means})
+            running = dict.fromkeys(LOSS_TERMS, 0.0)
+            rate = state["wall"] / step
+            run.log(
+                f"step {step}/{config.steps} "
+                + " ".join(f"{k} {v:.3f}" for k, v in means.items())
+                + f" lr {learning_rate(config, step - 1):.2e} {rate:.2f} s/step"
+                + f" eta {(config.steps - step) * rate / 60:.0f} min"
+            )
+        if step % config.eval_every == 0 or step == config.steps:
+            metrics = validate(model, val_set, config.val_limit)
+            state["history"]["val"].append({"step": step, "ap": metrics["ap"], "ap50": metrics["ap50"]})
+            run.log(
+                f"val step {step}: mask AP {metrics['ap']:.3f} AP50 {metrics['ap50']:.3f} AP75 {metrics['ap75']:.3f}"
+            )
+            if metrics["ap"] > state["best_ap"]:
+                state["best_ap"] = metrics["ap"]
+                save_weights(
+                    run.folder / "best.pt",
+                    model,
+                    {"step": step, "val": {k: metrics[k] for k in ("ap", "ap50", "ap75")}},
+                )
+                run.log(f"best so far: saved best.pt (step {step})")
+            plot_curves(state["history"], run.folder / "curves.png")
+        if step % config.checkpoint_every == 0 or step == config.steps:
+            run.save(
+                "checkpoint.pt",
+                {
+                    "model": model.state_dict(),
+                    "optimiser": optimiser.state_dict(),
+                    "torch_rng": torch.get_rng_state(),
+                    "state": state,
+                },
+            )
+            (run.folder / "history.json").write_text(json.dumps(state["history"], indent=1))
+    summary = {"steps": state["step"], "best_val_ap": state["best_ap"], "wall_s": round(state["wall"], 1)}
+    run.log(f"done: {summary}")
+    return summary
+
+
+def plot_curves(history: dict, path: Path) -> None:
+    """Loss terms and validation mask AP against the step."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    steps = [h["step"] for h in history["loss"]]
+    for k in LOSS_TERMS:
+        left.plot(steps, [h[k] for h in history["loss"]], label=k, linewidth=2.0 if k == "total" else 1.0)
+    left.set(xlabel="step", ylabel="loss", yscale="log", title="training loss")
+    left.legend()
+    val_steps = [h["step"] for h in history["val"]]
+    right.plot(val_steps, [h["ap"] for h in history["val"]], "o-", label="mask AP")
+    right.plot(val_steps, [h["ap50"] for h in history["val"]], "s-", label="mask AP50")
+    right.set(xlabel="step", ylabel="COCO AP (object categories)", ylim=(0, 1), title="validation")
+    right.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

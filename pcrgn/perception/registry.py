@@ -1,0 +1,29 @@
+"""Segmenters by name, in one place (`--segmenter`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cache
+
+from pcrgn.perception.segmenter import GroundTruthSegmenter, Segmenter
+
+
+def _learned() -> Segmenter:
+    from pcrgn.perception.learned.runtime import LearnedSegmenter
+
+    return LearnedSegmenter()
+
+
+SEGMENTERS: dict[str, Callable[[], Segmenter]] = {"ground-truth": GroundTruthSegmenter, "learned": _learned}
+
+
+def check_segmenter(name: str) -> str:
+    if name not in SEGMENTERS:
+        raise ValueError(f"unknown segmenter {name!r}; known: {', '.join(SEGMENTERS)}")
+    return name
+
+
+@cache
+def shared_segmenter(name: str) -> Segmenter:
+    """One segmenter of each name per process (the learned one loads its network once)."""
+    return SEGMENTERS[check_segmenter(name)]()

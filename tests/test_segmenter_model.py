@@ -1,0 +1,161 @@
+"""The segmenter's pieces, worked by hand: boxes, matching, Fast NMS, mask assembly, the network's shapes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from pcrgn.perception.learned.boxes import anchors_for, box_iou, decode, encode, fast_nms, match
+from pcrgn.perception.learned.categories import SEG_CATEGORIES, category_id
+from pcrgn.perception.learned.data import make_target
+from pcrgn.perception.learned.image import downsample_labels, downsample_rgb, upsample_mask
+from pcrgn.perception.learned.model import Yolact, YolactConfig
+from pcrgn.perception.learned.postprocess import PostprocessConfig, assemble_masks, box_crop, detect
+
+SMALL = YolactConfig(width=8, fpn_channels=16, num_prototypes=4)
+
+
+def test_iou_of_boxes_worked_by_hand() -> None:
+    a = torch.tensor([[0.0, 0.0, 0.2, 0.2]])
+    b = torch.tensor([[0.1, 0.1, 0.3, 0.3], [0.0, 0.0, 0.2, 0.2], [0.5, 0.5, 0.6, 0.6], [0.0, 0.0, 0.1, 0.2]])
+    # overlap 0.1 x 0.1 = 0.01 of union 0.04 + 0.04 - 0.01 = 0.07; identical; disjoint; half contained
+    expected = torch.tensor([[0.01 / 0.07, 1.0, 0.0, 0.02 / 0.04]])
+    assert torch.allclose(box_iou(a, b), expected, atol=1e-6)
+
+
+def test_encode_then_decode_returns_the_box() -> None:
+    anchors = torch.tensor([[0.5, 0.5, 0.2, 0.1], [0.2, 0.7, 0.05, 0.3]])
+    boxes = torch.tensor([[0.35, 0.4, 0.7, 0.62], [0.1, 0.5, 0.3, 0.95]])
+    assert torch.allclose(decode(encode(boxes, anchors), anchors), boxes, atol=1e-6)
+    # a box equal to its anchor encodes to zero offsets
+    same = torch.tensor([[0.4, 0.45, 0.6, 0.55]])
+    assert torch.allclose(encode(same, anchors[:1]), torch.zeros(1, 4), atol=1e-5)
+
+
+def test_anchors_tile_each_level_with_every_shape() -> None:
+    anchors = anchors_for([(2, 4)], [(10.0,)], (1.0, 4.0), (20, 40))
+    assert anchors.shape == (2 * 4 * 2, 4)
+    # first cell's centre is (0.5/4, 0.5/2); aspect 1 -> 10x10 px; aspect 4 -> 20x5 px
+    assert torch.allclose(anchors[0], torch.tensor([0.125, 0.25, 10 / 40, 10 / 20]))
+    assert torch.allclose(anchors[1], torch.tensor([0.125, 0.25, 20 / 40, 5 / 20]))
+
+
+def test_match_labels_positive_negative_neutral_and_gives_every_box_an_anchor() -> None:
+    anchors = torch.tensor(
+        [[0.2, 0.2, 0.2, 0.2], [0.25, 0.2, 0.2, 0.2], [0.32, 0.2, 0.2, 0.2], [0.8, 0.8, 0.2, 0.2], [0.5, 0.5, 0.5, 0.5]]
+    )
+    truth = torch.tensor([[0.1, 0.1, 0.3, 0.3], [0.85, 0.85, 0.87, 0.87]])
+    index, label = match(truth, anchors)
+    # anchor 0 is the box itself (IoU 1); anchor 1 is shifted 0.05: IoU 0.15*0.2 / (0.08 - 0.03) = 0.6
+    # anchor 2 shifted 0.12: IoU 0.08*0.2 / (0.08 - 0.016) = 0.25 -> negative; anchor 4 holds box 0
+    # (0.04 of 0.25) -> IoU 0.16 -> negative; the tiny box 1 overlaps nothing well but claims anchor 3.
+    assert label.tolist() == [1, 1, 0, 1, 0]
+    assert index[[0, 1, 3]].tolist() == [0, 0, 1]
+    anchors_mid = torch.tensor([[0.235, 0.2, 0.2, 0.2], [0.2, 0.2, 0.2, 0.2]])
+    _, label = match(truth[:1], anchors_mid)
+    # shift 0.035: IoU 0.165*0.2 / (0.08 - 0.033) = 0.702 -> positive; try a shift giving 0.45 instead
+    assert label.tolist() == [1, 1]
+    shift = 0.2 * (1 - 2 * 0.45 / 1.45)  # IoU(s) = (0.2 - s) / (0.2 + s) = 0.45
+    _, label = match(truth[:1], torch.tensor([[0.2 + shift, 0.2, 0.2, 0.2], [0.2, 0.2, 0.2, 0.2]]))
+    assert label.tolist() == [-1, 1]
+
+
+def test_fast_nms_suppresses_overlaps_within_a_class_only() -> None:
+    boxes = torch.tensor([[0.0, 0.0, 0.2, 0.2], [0.01, 0.0, 0.21, 0.2], [0.5, 0.5, 0.7, 0.7], [0.0, 0.0, 0.2, 0.2]])
+    # class 0 scores: box 0 0.9, box 1 0.8 (IoU with box 0 = 0.19*0.2/(0.08-0.038) = 0.905), box 2 0.7
+    # class 1 scores: box 3 0.6 (same place as box 0, other class: kept)
+    scores = torch.tensor([[0.9, 0.8, 0.7, 0.0], [0.0, 0.0, 0.0, 0.6]])
+    index, classes, kept = fast_nms(boxes, scores, iou_threshold=0.5, top_k=4)
+    found = {(int(i), int(c)) for i, c, s in zip(index, classes, kept) if s > 0}
+    assert found == {(0, 0), (2, 0), (3, 1)}
+    assert kept.tolist() == sorted(kept.tolist(), reverse=True)
+
+
+def test_fast_nms_suppresses_by_a_box_that_is_itself_suppressed() -> None:
+    """The relaxation Fast NMS makes: A > B > C in score, A overlaps B, B overlaps C, A does not
+    overlap C; exact NMS would keep C, Fast NMS drops it."""
+    boxes = torch.tensor([[0.0, 0.0, 0.2, 0.2], [0.05, 0.0, 0.25, 0.2], [0.1, 0.0, 0.3, 0.2]])
+    # IoU(A, B) = 0.15/0.25 = 0.6; IoU(B, C) = 0.6; IoU(A, C) = 0.1/0.3 = 0.33
+    index, _, _ = fast_nms(boxes, torch.tensor([[0.9, 0.8, 0.7]]), iou_threshold=0.5)
+    assert index.tolist() == [0]
+
+
+def test_masks_are_the_sigmoid_of_the_prototype_combination_cropped_to_the_box() -> None:
+    prototypes = torch.zeros(2, 4, 4)
+    prototypes[0, :, :2] = 1.0  # left half
+    prototypes[1, :2, :] = 1.0  # top half
+    coefficients = torch.tensor([[10.0, 0.0], [5.0, 5.0]])
+    boxes = torch.tensor([[0.0, 0.0, 1.0, 1.0], [0.0, 0.0, 0.5, 1.0]])
+    masks = assemble_masks(prototypes, coefficients, boxes, (4, 4))
+    # instance 0: sigmoid(10) on the left half, sigmoid(0) = 0.5 on the right
+    assert torch.allclose(masks[0, :, :2], torch.full((4, 2), 1 / (1 + math.exp(-10))))
+    assert torch.allclose(masks[0, :, 2:], torch.full((4, 2), 0.5))
+    # instance 1: top-left sigmoid(10), bottom-left sigmoid(5), right half cropped away
+    assert torch.allclose(masks[1, 0, 0], torch.tensor(1 / (1 + math.exp(-10))))
+    assert torch.allclose(masks[1, 3, 0], torch.tensor(1 / (1 + math.exp(-5))))
+    assert torch.all(masks[1, :, 2:] == 0)
+
+
+def test_box_crop_tests_pixel_centres() -> None:
+    crop = box_crop(torch.tensor([[0.25, 0.0, 0.5, 0.5]]), (2, 4))
+    # pixel centres at x = 0.125, 0.375, 0.625, 0.875 and y = 0.25, 0.75
+    assert crop[0].tolist() == [[0, 1, 0, 0], [0, 0, 0, 0]]
+
+
+def test_targets_take_boxes_from_masks_and_mark_small_instances_crowd() -> None:
+    masks = torch.zeros(3, 10, 20)
+    masks[0, 2:5, 4:10] = 1  # 18 px
+    masks[1, 0:2, 0:2] = 1  # 4 px: below MIN_AREA
+    target = make_target(masks, torch.tensor([3, 5, 7]))  # instance 2 is empty: dropped
+    assert torch.allclose(target.boxes[0], torch.tensor([4 / 20, 2 / 10, 10 / 20, 5 / 10]))
+    assert target.crowd.tolist() == [False, True]
+    assert target.classes.tolist() == [3, 5]
+
+
+def test_resampling_between_frame_and_network() -> None:
+    rgb = np.zeros((4, 4, 3), dtype=np.uint8)
+    rgb[:2, :2] = [10, 20, 30]
+    rgb[0, 0] = [50, 60, 70]
+    small = downsample_rgb(rgb, 2)
+    assert small[0, 0].tolist() == [20, 30, 40]  # (50 + 3 * 10) / 4, ...
+    labels = np.arange(16).reshape(4, 4)
+    assert downsample_labels(labels, 2).tolist() == [[5, 7], [13, 15]]
+    assert upsample_mask(np.array([[True, False]]), 2).tolist() == [[True, True, False, False]] * 2
+    with pytest.raises(ValueError, match="divide"):
+        downsample_rgb(np.zeros((5, 4, 3), dtype=np.uint8), 2)
+
+
+def test_category_table() -> None:
+    assert category_id(SEG_CATEGORIES[0]) == 1 and category_id("table") == SEG_CATEGORIES.index("table") + 1
+    with pytest.raises(ValueError, match="known:"):
+        category_id("unicorn")
+
+
+def test_network_shapes_and_detection_output() -> None:
+    torch.manual_seed(0)
+    model = Yolact(SMALL).eval()
+    images = torch.rand(2, 3, SMALL.input_height, SMALL.input_width)
+    with torch.no_grad():
+        outputs = model(images)
+    anchors = len(model.anchors)
+    # P3..P6 of a 240x320 input: 30x40, 15x20, 8x10, 4x5 cells, 6 anchors each
+    assert anchors == (30 * 40 + 15 * 20 + 8 * 10 + 4 * 5) * 6
+    assert outputs["classes"].shape == (2, anchors, len(SEG_CATEGORIES) + 1)
+    assert outputs["coefficients"].shape == (2, anchors, 4)
+    assert outputs["prototypes"].shape == (2, 4, 60, 80)
+    assert "semantic" not in outputs
+    found = detect(outputs, model.anchors, (480, 640), PostprocessConfig(score_threshold=0.0, max_detections=5))
+    assert len(found) == 2 and found[0].masks.shape == (5, 480, 640)
+    assert np.all(np.isfinite(found[0].boxes)) and np.all(found[0].boxes <= 640)
+
+
+def test_config_rejects_bad_values() -> None:
+    with pytest.raises(ValueError, match="width"):
+        YolactConfig(width=0)
+    with pytest.raises(ValueError, match="divide by 16"):
+        YolactConfig(input_height=250)
+    with pytest.raises(ValueError, match="score_threshold"):
+        PostprocessConfig(score_threshold=1.5)

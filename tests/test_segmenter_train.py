@@ -1,0 +1,126 @@
+"""Training the segmenter on a tiny collected set: the loss falls, a resumed run is exact, the
+weights load (and a damaged file gives one clear error), ONNX Runtime agrees with torch."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from pcrgn.perception.learned.collect import CollectConfig, collect
+from pcrgn.perception.learned.model import YolactConfig
+from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
+from pcrgn.perception.learned.train import Run, TrainConfig, train
+from pcrgn.perception.learned.weights import WeightsError, load_weights, save_weights, write_manifest
+
+SMALL = YolactConfig(width=8, fpn_channels=16, num_prototypes=4)
+
+
+def tiny(steps: int, **overrides) -> TrainConfig:
+    values = {"steps": steps, "batch_size": 2, "warmup": 2, "checkpoint_every": 2, "eval_every": 1000, "val_limit": 2}
+    return TrainConfig(**{**values, "log_every": 2, "threads": 1, "model": SMALL, **overrides})
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("seg_tiny")
+    collect([0], out, CollectConfig(views=6))
+    return out
+
+
+def test_training_lowers_the_loss(dataset, tmp_path) -> None:
+    train(dataset, dataset, tmp_path / "run", tiny(24, batch_size=4, lr=3e-3, log_every=4))
+    history = json.loads((tmp_path / "run" / "history.json").read_text())
+    first, last = history["loss"][0]["total"], history["loss"][-1]["total"]
+    assert last < 0.85 * first, (first, last)  # measured: 17.7 -> 13.7 (0.77)
+    assert (tmp_path / "run" / "best.pt").exists() and (tmp_path / "run" / "curves.png").exists()
+    assert "step 24/24" in (tmp_path / "run" / "log.txt").read_text()
+
+
+def test_a_resumed_run_ends_in_the_same_state_as_an_uninterrupted_one(dataset, tmp_path, monkeypatch) -> None:
+    train(dataset, dataset, tmp_path / "straight", tiny(4))
+    save = Run.save
+
+    def save_then_die(self, name, payload):  # Ctrl-C right after the checkpoint of step 2
+        save(self, name, payload)
+        if name == "checkpoint.pt" and payload["state"]["step"] == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(Run, "save", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        train(dataset, dataset, tmp_path / "resumed", tiny(4))
+    monkeypatch.undo()
+    train(dataset, dataset, tmp_path / "resumed", tiny(4))
+    straight = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)
+    resumed = torch.load(tmp_path / "resumed" / "checkpoint.pt", weights_only=False)
+    assert resumed["state"]["step"] == 4
+    for name, value in straight["model"].items():
+        assert torch.equal(value, resumed["model"][name]), name
+    assert "resumed at step 2" in (tmp_path / "resumed" / "log.txt").read_text()
+
+
+def test_a_run_folder_refuses_another_config(dataset, tmp_path) -> None:
+    train(dataset, dataset, tmp_path / "run", tiny(2))
+    with pytest.raises(ValueError, match="another config"):
+        train(dataset, dataset, tmp_path / "run", tiny(2, lr=1e-2))
+
+
+@pytest.fixture(scope="module")
+def trained_weights(dataset, tmp_path_factory):
+    run = tmp_path_factory.mktemp("seg_run")
+    train(dataset, dataset, run, tiny(6))
+    return run / "best.pt"
+
+
+def test_onnx_runtime_agrees_with_torch(trained_weights, dataset) -> None:
+    model, _ = load_weights(trained_weights)
+    export_onnx(model, trained_weights.with_suffix(".onnx"))
+    rgb = np.asarray(
+        __import__("PIL.Image", fromlist=["Image"]).open(next((dataset / "images").iterdir())).convert("RGB")
+    )
+    frame_rgb = np.repeat(np.repeat(rgb, 2, axis=0), 2, axis=1)  # a 640x480 frame as the agent gets it
+    torch_seg = LearnedSegmenter(trained_weights, backend="torch")
+    onnx_seg = LearnedSegmenter(trained_weights, backend="onnxruntime")
+    images = np.ascontiguousarray(rgb.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
+    a, b = torch_seg._run(images), onnx_seg._run(images)
+    for name in a:
+        assert torch.allclose(a[name], b[name], atol=1e-4), name
+    found_torch, found_onnx = torch_seg.instances(frame_rgb), onnx_seg.instances(frame_rgb)
+    assert found_torch.masks.shape[1:] == (480, 640)
+    assert np.array_equal(found_torch.classes, found_onnx.classes)
+    assert np.allclose(found_torch.scores, found_onnx.scores, atol=1e-4)
+
+
+def test_damaged_or_foreign_weights_give_one_clear_error(trained_weights, tmp_path) -> None:
+    with pytest.raises(WeightsError, match="not found"):
+        load_weights(tmp_path / "missing.pt")
+    truncated = tmp_path / "truncated.pt"
+    truncated.write_bytes(trained_weights.read_bytes()[:1000])
+    with pytest.raises(WeightsError, match="cannot be read"):
+        load_weights(truncated)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(3)}, foreign)
+    with pytest.raises(WeightsError, match="not a PCRGN segmenter"):
+        load_weights(foreign)
+    # a manifest catches a file replaced after it was written
+    shipped = tmp_path / "segmenter.pt"
+    shipped.write_bytes(trained_weights.read_bytes())
+    write_manifest(shipped)
+    load_weights(shipped)
+    shipped.write_bytes(trained_weights.read_bytes()[:-10])
+    with pytest.raises(WeightsError, match="truncated or replaced") as error:
+        load_weights(shipped)
+    assert str(shipped) in str(error.value) and "BENCHMARKS.md" in str(error.value)
+
+
+def test_weights_of_another_shape_are_refused(trained_weights, tmp_path) -> None:
+    model, _ = load_weights(trained_weights)
+    path = tmp_path / "other.pt"
+    save_weights(path, model)
+    payload = torch.load(path, weights_only=True)
+    payload["config"]["width"] = 12
+    torch.save(payload, path)
+    with pytest.raises(WeightsError, match="do not fit"):
+        load_weights(path)
