@@ -1,6 +1,6 @@
-"""SPEC.md's episode rules, case by case, on the real World with scripted moves.
+"""docs/rules.md's episode rules, case by case, on the real World with scripted moves.
 
-Every expected number below is worked out by hand from SPEC.md's formulas (the comment next to
+Every expected number below is worked out by hand from docs/rules.md's formulas (the comment next to
 it shows the arithmetic), never read back from the code under test. Scene 0 (train split) is
 used throughout so that the shared `world` fixture never rebuilds its house:
 
@@ -84,7 +84,7 @@ def best_grasp(world: World, index: int) -> GraspSet:
 
 
 def by_hand(term: dict) -> float:
-    """SPEC's per-grasp score from its logged terms: C * [14 min(S_n/500, 1) + 20 (2 - S_fc)]."""
+    """the rules' per-grasp score from its logged terms: C * [14 min(S_n/500, 1) + 20 (2 - S_fc)]."""
     return float(term["collision_free"]) * (14.0 * min(term["s_n"] / 500.0, 1.0) + 20.0 * (2.0 - term["s_fc"]))
 
 
@@ -107,7 +107,7 @@ def ulp_steps(value: float, count: int = 64) -> Iterator[float]:
 
 
 def arrival_distance(world: World, index: int, xy: tuple[float, float]) -> float:
-    """SPEC's arrival distance: 3-D, base origin on the floor to the target's centre."""
+    """the rules' arrival distance: 3-D, base origin on the floor to the target's centre."""
     return float(np.linalg.norm(np.array([xy[0], xy[1], 0.0]) - world.object_position(index)))
 
 
@@ -132,7 +132,7 @@ def table_rects(world: World, room: str) -> list[tuple[float, float, float, floa
 
 
 def rect_distance(xy: tuple[float, float], rects: list[tuple[float, float, float, float]]) -> float:
-    """SPEC's placement distance: 2-D, base to the nearest of the tables' rectangles."""
+    """the rules' placement distance: 2-D, base to the nearest of the tables' rectangles."""
     base = np.array(xy, dtype=float)
     return min(float(np.linalg.norm(np.clip(base, r[:2], r[2:]) - base)) for r in rects)
 
@@ -208,7 +208,7 @@ def place(client: Client) -> bool:
 
 # ----- the task --------------------------------------------------------------------------------
 def test_instruction_wording_by_hand() -> None:
-    """SPEC's template, with the underscores of room and category names read as spaces."""
+    """the rules' template, with the underscores of room and category names read as spaces."""
     task = Task(3, 7, "living_room", "mustard_bottle", "kitchen")
     assert task.instruction == "Go to the living room, pick the mustard bottle and place in kitchen"
 
@@ -256,7 +256,7 @@ def test_arrival_at_the_start_scores_the_full_search_term(world: World) -> None:
 def test_search_score_at_a_known_declaration_time(
     world: World, t_search: float, search: float, search_track: float
 ) -> None:
-    """The robot idles until `t_search`, then declares: the search term by SPEC's formula."""
+    """The robot idles until `t_search`, then declares: the search term by the rules' formula."""
     result = run_script(world, NEAR_START, lambda c: wait_until(world, t_search), declare, track="search")
     assert result["t_search"] == pytest.approx(t_search, abs=1e-9)
     assert result["stage"] == START_GSP  # accepted: 650 s is before the 700 s kill
@@ -349,16 +349,23 @@ def test_a_good_tenth_grasp_counts_for_a_tenth(world: World) -> None:
 
 
 def test_a_colliding_force_closure_grasp_scores_zero_and_fails(world: World) -> None:
-    """A 0.10 m grasp from above, its point 4 cm over the mug's centre: force-closure (S_fc < 2)
-    with normal-aligned points (S_n > 0), so without the collision it would score
-    14 * S_n/500 + 20 * (2 - S_fc) > 0; but its fingers hit the mug, C = 0, score 0: FAILED."""
+    """A 0.09 m grasp from above, its point 5 cm over the mug's centre and 2 cm toward -x (the cup's
+    axis is about 14 mm that way, the handle on +x): one jaw closes on the cup's outer wall, the
+    other starts inside the opposite wall and meets its inner face, so it is force-closure (S_fc < 2)
+    with normal-aligned points (S_n > 0) and without the collision would score
+    14 * S_n/500 + 20 * (2 - S_fc) > 0; but that finger is in the wall, C = 0, score 0: FAILED.
+
+    Until issue 7 the grasp here was 0.10 m wide, 4 cm over the mug's centre itself. Its -x jaw's contact
+    was the handle's inner face 0.1 mm inside the jaw's start; with the tangent-plane contacts the face
+    crosses the line 0.3 mm beyond the start, so that jaw starts inside the handle, meets nothing before
+    the centre, and the grasp is no longer force-closure, so it no longer tests what this test is for."""
     episode = begin(world, MUG)
     drive_near_target(episode)
     assert episode.declare_arrival()
     approach, closing = np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])
     rotation = np.stack([approach, closing, np.cross(approach, closing)], axis=1)
     centre = world.object_position(episode.target_index)
-    grasp = GraspSet.from_poses(rotation, centre + [0.0, 0.0, 0.04], 0.10, 0.02)
+    grasp = GraspSet.from_poses(rotation, centre + [-0.02, 0.0, 0.05], 0.09, 0.02)
     assert episode.submit_grasps(grasp) == 0.0
     (term,) = episode.log.grasp_terms
     assert not term["collision_free"] and term["s_fc"] < 2.0 and term["s_n"] > 0
@@ -568,8 +575,8 @@ def test_sim_clock_totals_are_exactly_reproducible_and_ignore_compute(world: Wor
 @pytest.mark.parametrize(
     ("track", "override", "allowed"),
     [
-        ("easy", None, True),  # SPEC: easy allows ground-truth segmentation
-        ("normal", None, False),  # SPEC: normal has none
+        ("easy", None, True),  # docs/rules.md: easy allows ground-truth segmentation
+        ("normal", None, False),  # docs/rules.md: normal has none
         ("easy", False, False),  # an explicit override wins
     ],
 )

@@ -1,8 +1,8 @@
-"""Hand-worked cases of the MRGNC grasp metric (SPEC.md, "Scores" -> "Grasp"), term by term.
+"""Hand-worked cases of the MRGNC grasp metric (docs/rules.md, "Scores" -> "Grasp"), term by term.
 
-Each expected value is derived from SPEC.md's formulas in the test's docstring or comments; the
+Each expected value is derived from docs/rules.md's formulas in the test's docstring or comments; the
 models are synthetic (1 mm point grids with exact outward normals) so that every count is exact.
-Frame conventions (SPEC.md, "Geometry conventions"): R = [approach a | closing b | height c],
+Frame conventions (docs/rules.md, "Geometry conventions"): R = [approach a | closing b | height c],
 local coordinates of a point p are (p - t) @ R = (x along a, y along b, z along c).
 """
 
@@ -108,13 +108,13 @@ def stack(*sets: GraspSet) -> GraspSet:
 
 
 def next_mu(alpha: float) -> float:
-    """SPEC's S_fc for a contact angle alpha (rad): smallest mu with alpha <= arctan(mu), else 2."""
+    """the rules' S_fc for a contact angle alpha (rad): smallest mu with alpha <= arctan(mu), else 2."""
     return next((mu for mu in FRICTION_COEFFICIENTS if alpha <= np.arctan(mu)), 2.0)
 
 
 # ----- C: the collision test -----------------------------------------------------------------------
 # The grasp: identity frame, t = 0, depth d = 0.02, finger length L = 0.06, finger width fw = 0.01,
-# approach_dist 0.02. Parts (SPEC): fingers x in (d - L, d) = (-0.04, 0.02), y in +-(w/2, w/2 + fw);
+# approach_dist 0.02. Parts (docs/rules.md): fingers x in (d - L, d) = (-0.04, 0.02), y in +-(w/2, w/2 + fw);
 # base plate x in (-0.05, -0.04], |y| < w/2 + fw; approach region x in (-0.07, -0.05], same span;
 # all with |z| < h/2. Volume in voxels = h * (2 L fw + (w + 2 fw) * fw + (w + 2 fw) * 0.02) / 0.01^3
 #   = h * (0.0012 + 0.03 (w + 0.02)) / 1e-6:
@@ -284,7 +284,7 @@ def test_normal_count_thirty_degree_cut(tilt_deg: float, counted: bool):
 
 
 # Single points, normal -a (facing the gripper), grasp identity frame, t = 0, w = 0.04, h = 0.02,
-# d = 0.03: the closing volume is 0 <= x <= 0.03, |y| <= 0.02, |z| <= 0.01 (SPEC: +-width/2 along
+# d = 0.03: the closing volume is 0 <= x <= 0.03, |y| <= 0.02, |z| <= 0.01 (docs/rules.md: +-width/2 along
 # the closing axis, grasp point to depth along the approach, +-height/2 along the height axis).
 @pytest.mark.parametrize(
     "point, inside",
@@ -369,7 +369,7 @@ def test_force_closure_uses_the_first_surface_met():
 def test_no_contact_found_gives_two():
     """No contact -> not force-closure -> S_fc = 2, whatever the friction:
     - the object (faces y = 0.05, 0.07) lies beyond the jaws' span |y| <= w/2 = 0.04;
-    - the closing line (x = d) passes 5 mm above the patches' edge x = 0.015 (beyond the 2 mm line radius);
+    - the closing line (x = d) passes 5 mm above the patches' edge x = 0.015 (beyond the 1.5 mm line radius);
     - the closing line sits at t + depth * a: with t at x = -0.03 and d = 0.03 it crosses the patches
       (0.2), with t at x = -0.03 and d = 0 it does not."""
     beside = model_of(patch([0, 0.07, 0], Y), patch([0, 0.05, 0], -Y))
@@ -388,23 +388,23 @@ def test_no_contact_found_gives_two():
 # where the outward normal (e, +-sqrt(r^2 - e^2)) / r makes angle phi = arcsin(e / r) with the chord (the
 # line to the other contact). So S_fc = the smallest mu with phi <= arctan(mu). The angles are chosen
 # >= 3 deg from every arctan(mu) (11.31, 21.80, 30.96, 38.66, 45, 50.19, 57.99, 60.95 deg).
-GRAZING_LIMIT = (
-    "the contact's coordinate on the line is that of the extreme model point within line_radius (2 mm) of "
-    "it; on a chord grazing a curved surface that point lies up to 2 mm nearer the axis, so the contact (and "
-    "the normals averaged around it) sits slightly inside the true crossing: at 65 deg on r = 3 cm the angle "
-    "comes out ~59 deg (1.8, not 2.0). Grazing contacts score little either way."
-)
-
-
+# Until the tangent-plane contacts (issue 7), phi = 65 deg was an expected failure: the contact sat at
+# the extreme model point within the 2 mm line radius, up to 2 mm inside the true crossing of a grazing
+# chord, and the angle came out ~59 deg (1.8). Each point now stands for its tangent plane, which the
+# chord crosses where the surface does, so the grazing angles come out as derived.
 @pytest.mark.parametrize(
     "phi_deg, expected",
     [
         (0, 0.2),
         (5, 0.2),
+        (15, 0.4),
         (26, 0.6),
+        (34, 0.8),
         (42, 1.0),
         (54, 1.6),
-        pytest.param(65, 2.0, marks=pytest.mark.xfail(strict=True, reason=GRAZING_LIMIT)),
+        (64, 2.0),
+        (65, 2.0),
+        (75, 2.0),
     ],
 )
 def test_force_closure_on_a_cylinder_chord(phi_deg: float, expected: float):
@@ -417,7 +417,7 @@ def test_force_closure_on_a_cylinder_chord(phi_deg: float, expected: float):
 
 
 # ----- S_fc: each jaw travels from its own end to the centre --------------------------------------
-# SPEC.md (since issue 7): jaw 1 closes from s = +w/2 down to the centre s = 0 and touches the first
+# docs/rules.md (since issue 7): jaw 1 closes from s = +w/2 down to the centre s = 0 and touches the first
 # surface it meets, i.e. the largest s in [0, w/2] of the points on the closing line; jaw 2 closes from
 # -w/2 up to the centre, the smallest s in [-w/2, 0]. A jaw that meets nothing before the centre gives no
 # contact: S_fc = 2. A surface exactly at s = 0 ends both travels, so the jaw on its open side meets it;
@@ -427,10 +427,11 @@ def test_force_closure_on_a_cylinder_chord(phi_deg: float, expected: float):
 #
 # All cases: grasp identity frame (a = x, b = y, c = z), d = 0, so the closing line is the y axis and
 # s = world y - t_y. The box models are `box_surface`'s 1 mm cell centres: on a face crossed by the line,
-# the points within 2 mm of it are the cells at (+-0.5, +-0.5) mm and (+-1.5, +-0.5), (+-0.5, +-1.5) mm
-# (distances 0.71 and 1.58 mm; (1.5, 1.5) is 2.12 mm out): 12 per face, all with the face's normal +-y.
-# Other faces of a 2 cm box are >= 10 mm from the line. A contact normal within 2 mm of a face crossing
-# is therefore exactly +-y = +-b: angle 0 -> 0.2 whenever both jaws have a contact.
+# the points within the 1.5 mm line radius of it are the 4 cells at (+-0.5, +-0.5) mm (0.71 mm; the next,
+# (1.5, 0.5), are 1.58 mm out), all with the face's normal +-y, so their tangent plane is the face and the
+# line crosses it at the face's own y. Other faces of a 2 cm box are >= 10 mm from the line. A contact
+# normal within 1.5 mm of a face crossing is therefore exactly +-y = +-b: angle 0 -> 0.2 whenever both
+# jaws have a contact.
 SMALL_BOX = (0.02, 0.02, 0.02)  # faces at y = y0 +- 0.01
 
 
@@ -474,8 +475,8 @@ def test_force_closure_box_beside_or_across_the_centre(y0: float, expected: floa
     [
         # a plate 2 mm thick (box 0.03 x 0.002 x 0.03), faces at y = y0 -+ 0.001; its 30 x 2 cell
         # edge faces lie at |x| = 0.015, 15 mm from the line
-        ("centred", 0.2),  # faces -0.001 (jaw 2), +0.001 (jaw 1). Normal at +0.001: the 12 face cells
-        # within 2 mm, +y; the far face's nearest cells are sqrt(2^2 + 0.71^2) = 2.12 mm away -> +b; -> 0.2
+        ("centred", 0.2),  # faces -0.001 (jaw 2), +0.001 (jaw 1). Normal at +0.001: the face's 4 cells
+        # within 1.5 mm, +y; the far face's nearest cells are sqrt(2^2 + 0.71^2) = 2.12 mm away -> +b; -> 0.2
         ("face at centre, above", 0.2),  # y0 = +0.001: faces 0.000 (jaw 2, at the centre) and +0.002 -> 0.2
         ("face at centre, below", 0.2),  # y0 = -0.001: faces -0.002 and 0.000 (jaw 1, at the centre) -> 0.2
         ("one side", 2.0),  # y0 = +0.005: faces +0.004, +0.006, both in jaw 1's half -> 2 (was 0.2)
@@ -518,6 +519,24 @@ def test_force_closure_on_an_off_centre_cylinder(offset: float, expected: float)
     assert next_mu(phi) == 1.0
     g = grasp(np.eye(3), [r * np.sin(phi), offset, 0], 0.10, 0.0)
     assert force_closure_coefficient(g, model).tolist() == [expected]
+
+
+def test_force_closure_an_oblique_face_near_the_centre_is_one_contact():
+    """A flat face through (0, 0.001, 0), normal tilted 50 deg from +y toward +x (the approach axis), crosses
+    the closing line (the y axis, w = 0.08) at s = +0.001. Its 1 mm grid cells within the 1.5 mm line radius
+    lie at s = 0.001 - x tan 50 deg for |x| <= 0.97 mm: s from -0.15 to +2.15 mm, on both sides of the
+    centre. Each stands for its tangent plane, the face itself, which the line crosses at s = +0.001 only:
+    that is jaw 1's contact, and jaw 2 meets nothing -> 2. (Taking each point's own s, as before issue 7,
+    gave jaw 2 a contact on the same face at -0.15 mm: 50 deg at both -> 1.2.) With a second face at
+    y = -0.02, normal -y, jaw 2 meets that at 0 deg: the worse contact is 50 deg <= arctan(1.2) = 50.19 -> 1.2."""
+    t = np.deg2rad(50)
+    face = patch([0, 0.001, 0], np.cos(t) * Y + np.sin(t) * X)
+    on_line = face[0][face[0][:, 0] ** 2 + face[0][:, 2] ** 2 <= 0.0015**2]
+    assert on_line[:, 1].min() < 0 < on_line[:, 1].max()  # the face's points on the line straddle the centre
+    for model, expected in ((model_of(face), 2.0), (model_of(face, patch([0, -0.02, 0], -Y)), 1.2)):
+        for motion in (False, True):
+            g = grasp(np.eye(3), [0, 0, 0], 0.08, 0.0, motion=motion)
+            assert force_closure_coefficient(g, moved(model) if motion else model).tolist() == [expected]
 
 
 # ----- the score formula and the mean ---------------------------------------------------------------
@@ -621,7 +640,7 @@ def test_only_the_first_ten_count(box: ObjectModelPoints):
 
 
 def test_a_malformed_grasp_beyond_the_tenth_is_ignored(box: ObjectModelPoints):
-    """SPEC: 'more: the first 10 are kept'. An 11th grasp (width 0) is not scored, so it cannot matter."""
+    """docs/rules.md: 'more: the first 10 are kept'. An 11th grasp (width 0) is not scored, so it cannot matter."""
     good, _, _ = box_grasps()
     bad = grasp(TOP_DOWN_Y, TOP, 0.0, 0.02)
     assert mean_grasp_score(stack(*[good] * 10, bad), box)[0] == pytest.approx(50.0)

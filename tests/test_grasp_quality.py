@@ -251,11 +251,24 @@ def reference_scores(g: GraspSet, points: np.ndarray, normals: np.ndarray, radiu
         p = (points - t) @ R
         inside = (p[:, 0] >= 0) & (p[:, 0] <= d) & (np.abs(p[:, 1]) <= w / 2) & (np.abs(p[:, 2]) <= h / 2)
         s_n.append(int(np.sum(inside & (np.abs(normals @ R[:, 0]) > np.cos(np.deg2rad(30)) + 1e-12))))
-        on = np.flatnonzero(((p[:, 0] - d) ** 2 + p[:, 2] ** 2 <= radius**2) & (np.abs(p[:, 1]) <= w / 2))
-        # Each jaw travels from its own end to the centre (SPEC.md since issue 7; before, jaw 1 took the
-        # largest s anywhere in [-w/2, w/2] and jaw 2 the smallest, so both could sit on one side):
-        # jaw 1 the largest s in [0, w/2], jaw 2 the smallest in [-w/2, 0]; none on a side -> 2.
-        upper, lower = p[on, 1][p[on, 1] >= 0], p[on, 1][p[on, 1] <= 0]
+        # The contacts (docs/rules.md since issue 7). Each jaw travels from its own end to the centre: before, jaw 1
+        # took the largest s anywhere in [-w/2, w/2] and jaw 2 the smallest, so both could sit on one side.
+        # And each point within the line radius stands for its tangent plane, crossed by the line at s*
+        # (kept where within the radius of the point and |s*| <= w/2): before, the point's own s was taken.
+        # Jaw 1: the largest s* in [0, w/2], jaw 2: the smallest in [-w/2, 0]; none on a side -> 2.
+        near = ((p[:, 0] - d) ** 2 + p[:, 2] ** 2 <= radius**2) & (np.abs(p[:, 1]) <= w / 2 + radius)
+        n_local = normals[near] @ R
+        lift = np.full(near.sum(), np.inf)
+        np.divide(
+            (p[near, 0] - d) * n_local[:, 0] + p[near, 2] * n_local[:, 2],
+            n_local[:, 1],
+            out=lift,
+            where=n_local[:, 1] != 0,
+        )
+        star = p[near, 1] + lift
+        keep = ((p[near, 0] - d) ** 2 + p[near, 2] ** 2 + lift**2 <= radius**2) & (np.abs(star) <= w / 2)
+        star = star[keep]
+        upper, lower = star[star >= 0], star[star <= 0]
         if len(upper) == 0 or len(lower) == 0 or upper.max() == lower.min():
             s_fc.append(2.0)
             continue

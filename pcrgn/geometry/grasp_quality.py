@@ -6,15 +6,19 @@ Each grasp scores `C * (14 * min(S_n / 500, 1) + 20 * (2 - S_fc))`:
   holds for the two contacts the jaws make closing along the closing axis through t + depth * a;
 - `S_n`: the model points in the closing volume whose normal is within 30 deg of the approach line.
 
-Contacts are found on the dense model points, not on a mesh or an SDF: the points within
-`line_radius` of the closing line are the line's "surface". Each jaw travels only from its own
-end to the centre of the line (dexnet's close_fingers) and touches the first of those points it
-meets: jaw 1 the largest coordinate s in [0, w/2], jaw 2 the smallest in [-w/2, 0]. A jaw that
-meets none before the centre gives no contact, and the grasp is not force-closure; a point at the
-centre belongs to both travels. The contact lies on the line at that coordinate (as dexnet's line
-search puts it), and its normal is the renormalised mean of the model normals within
-`line_radius` of that point. The default 0.002 m suits models about 1 mm apart (docs/rules.md);
-use ~1.5-2x the spacing otherwise.
+Contacts are found on the dense model points, not on a mesh or an SDF. Each point within
+`line_radius` of the closing line stands for its tangent plane (its position and normal), and
+the line meets the surface where it crosses that plane, if the crossing lies within
+`line_radius` of the point. Each jaw travels only from its own end to the centre of the line
+(dexnet's close_fingers) and touches the first crossing it meets: jaw 1 the largest coordinate
+s in [0, w/2], jaw 2 the smallest in [-w/2, 0]. A jaw that meets none before the centre gives no
+contact, and the grasp is not force-closure; a crossing at the centre belongs to both travels.
+The contact lies on the line at that coordinate (as dexnet's line search puts it), and its
+normal is the renormalised mean of the model normals within `line_radius` of it. The default
+0.0015 m suits models about 1 mm apart (docs/rules.md); use ~1.5x the spacing otherwise. It was
+chosen against an exact reference on a box (`pcrgn.bench.fc_agreement`): the tangent-plane
+crossing, not the points' own coordinates (which smear an oblique face over r / sin(angle) along
+the line), and 1.5 mm rather than 2 mm (fewer contacts caught past an edge).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from pcrgn.geometry.pointcloud import voxel_downsample
 
 FRICTION_COEFFICIENTS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.6, 1.8)
 NO_FORCE_CLOSURE = 2.0
-LINE_RADIUS = 0.002  # m: how close to the closing line a model point must be to be touched
+LINE_RADIUS = 0.0015  # m: how close to the closing line (and to its contact) a model point must be to count
 NORMAL_COS = float(np.cos(np.deg2rad(30.0)))  # S_n: |n . a| must exceed this (+ _COS_TOL)
 _COS_TOL = 1e-12  # an angle of exactly 30 deg (common on faceted models) is out, whatever the rounding
 S_N_CAP = 500
@@ -230,25 +234,34 @@ def _jaw_contacts(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(s1, s2), (n,) each: where jaw 1 and jaw 2 meet the surface on the closing axis, nan where they do not.
 
-    The line's "surface" is the model points within `line_radius` of the closing line through
-    t + d * a with |s| <= w/2. Jaw 1 travels from s = +w/2 down to the centre s = 0 and stops at the
-    first of them, the largest s in [0, w/2]; jaw 2 from -w/2 up to the centre, the smallest s in
-    [-w/2, 0]. The centre ends both travels and belongs to both (within _CENTRE_TOL, so that rounding
-    in a moved frame does not decide), so a face lying exactly at the centre is met by the jaw on its
-    open side.
+    Each model point p within `line_radius` of the closing line (through c = t + d * a along b)
+    stands for its tangent plane, which the line crosses at s* = (p - c) . n / (b . n); that crossing
+    counts where it lies within `line_radius` of p (so on the sampled surface, not on a plane's
+    extension far from it) and within the jaws' span |s*| <= w/2. Jaw 1 travels from s = +w/2 down
+    to the centre s = 0 and stops at the first crossing, the largest s* in [0, w/2]; jaw 2 from -w/2
+    up to the centre, the smallest s* in [-w/2, 0]. The centre ends both travels and belongs to both
+    (within _CENTRE_TOL, so that rounding in a moved frame does not decide): a face lying exactly at
+    the centre is met by the jaw on its open side.
     """
     n = len(w)
     r = np.full_like(w, line_radius)
-    lo = np.stack([d - r, -w / 2, -r], axis=1)
-    hi = np.stack([d + r, w / 2, r], axis=1)
-    g, _, local = _box_pairs(model, rot, t, lo, hi, 2 * line_radius)
-    s = local[:, 1]
-    on = ((local[:, 0] - d[g]) ** 2 + local[:, 2] ** 2 <= line_radius**2) & (np.abs(s) <= w[g] / 2)
-    g, s = g[on], s[on]
+    lo = np.stack([d - r, -w / 2 - r, -r], axis=1)
+    hi = np.stack([d + r, w / 2 + r, r], axis=1)
+    g, pj, local = _box_pairs(model, rot, t, lo, hi, 2 * line_radius)
+    ox, s, oz = local[:, 0] - d[g], local[:, 1], local[:, 2]
+    on = ox**2 + oz**2 <= line_radius**2
+    g, pj, ox, s, oz = g[on], pj[on], ox[on], s[on], oz[on]
+    # the point's normal in the grasp frame (approach, closing, height components)
+    nc, rc = model.normal_columns, np.ascontiguousarray(rot.reshape(-1, 9).T)
+    normal = [sum(nc[j][pj] * rc[3 * j + k][g] for j in range(3)) for k in range(3)]
+    lift = np.divide(ox * normal[0] + oz * normal[2], normal[1], out=np.full_like(s, np.inf), where=normal[1] != 0)
+    star = s + lift  # where the line crosses the point's tangent plane; |x* - p|^2 = ox^2 + oz^2 + lift^2
+    keep = (ox**2 + oz**2 + lift**2 <= line_radius**2) & (np.abs(star) <= w[g] / 2)
+    g, star = g[keep], star[keep]
     s1, s2 = np.full(n, -np.inf), np.full(n, np.inf)
-    upper, lower = s >= -_CENTRE_TOL, s <= _CENTRE_TOL
-    np.maximum.at(s1, g[upper], s[upper])
-    np.minimum.at(s2, g[lower], s[lower])
+    upper, lower = star >= -_CENTRE_TOL, star <= _CENTRE_TOL
+    np.maximum.at(s1, g[upper], star[upper])
+    np.minimum.at(s2, g[lower], star[lower])
     return np.where(np.isfinite(s1), s1, np.nan), np.where(np.isfinite(s2), s2, np.nan)
 
 
@@ -259,15 +272,16 @@ def force_closure_coefficient(
 
     The closing line passes through t + depth * a along b. Each jaw travels only from its own end
     to the centre (dexnet's close_fingers): jaw 1 from +w/2 toward -b meets the surface at the
-    largest coordinate s in [0, w/2] of the model points within `line_radius` of the line, jaw 2
-    from -w/2 at the smallest s in [-w/2, 0] (`_jaw_contacts`). A jaw that meets nothing before
-    the centre gives no contact, so an object lying wholly on one side of the centre scores 2.
-    A point exactly at the centre belongs to both travels: a plate there is met on each face by
-    the jaw on that side. Two contacts at the same s (a single point or a single sheet of points
-    at the centre) are no grasp either: the line between them is undefined (dexnet's same-point
-    rule). Otherwise both contacts lie on the line, so the line between them is b, and the
-    antipodal test at mu is arccos(|n_i . b|) <= arctan(mu) for both contact normals n_i, each
-    the mean model normal within `line_radius` of its contact. `gripper` is unused (API symmetry).
+    largest coordinate s in [0, w/2] where the line crosses the tangent plane of a model point
+    within `line_radius` of it, jaw 2 from -w/2 at the smallest such s in [-w/2, 0]
+    (`_jaw_contacts`). A jaw that meets nothing before the centre gives no contact, so an object
+    lying wholly on one side of the centre scores 2. A crossing exactly at the centre belongs to
+    both travels: a plate there is met on each face by the jaw on that side. Two contacts at the
+    same s (a single point or a single sheet at the centre) are no grasp either: the line between
+    them is undefined (dexnet's same-point rule). Otherwise both contacts lie on the line, so the
+    line between them is b, and the antipodal test at mu is arccos(|n_i . b|) <= arctan(mu) for
+    both contact normals n_i, each the mean model normal within `line_radius` of its contact.
+    `gripper` is unused (API symmetry).
     """
     grasps = _checked(grasps)
     if line_radius <= 0:
@@ -284,7 +298,7 @@ def force_closure_coefficient(
         centre = t[gg] + d[gg, None] * rot[gg, :, 0]
         b = rot[gg, :, 1]
         contacts = np.concatenate([centre + s1[gg, None] * b, centre + s2[gg, None] * b])
-        # The jaw's own model point lies within line_radius of its contact; the slack keeps it in.
+        # The crossing's own model point lies within line_radius of its contact; the slack keeps it in.
         normals = _contact_normals(model, contacts, line_radius * (1 + 1e-9))
         cos = np.minimum(np.abs(np.einsum("ni,ni->n", normals[:m], b)), np.abs(np.einsum("ni,ni->n", normals[m:], b)))
         alpha = np.arccos(np.clip(cos, 0.0, 1.0))  # a cancelled (zero) normal gives 90 deg: no mu
