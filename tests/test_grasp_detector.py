@@ -103,3 +103,56 @@ def test_a_flat_object_is_taken_with_the_fingertips_at_the_support() -> None:
         assert clear_of_plane(grasps, height, margin=margin).all()
         best[margin] = grasp_scores(grasps, model).score.max() if len(grasps) else 0.0
     assert best[0.0] > 25 and best[0.0] > best[0.005] + 20  # here about 38 against 0
+
+
+def tilted_wall(thickness: float = 0.006, tilt_deg: float = 30.0) -> tuple[np.ndarray, np.ndarray]:
+    """Both faces of a wall whose mid-plane is x = 0.02 + z tan(tilt), 1 mm grids over |y|, |z| <= 2 cm,
+    normals +-(cos tilt, 0, -sin tilt)."""
+    t = np.deg2rad(tilt_deg)
+    normal = np.array([np.cos(t), 0.0, -np.sin(t)])
+    along = np.array([np.sin(t), 0.0, np.cos(t)])  # in the wall, in the xz plane
+    u, v = (g.ravel() for g in np.meshgrid(np.arange(-20, 21) * 0.001, np.arange(-20, 21) * 0.001))
+    mid = np.array([0.02, 0.0, 0.0]) + u[:, None] * along + v[:, None] * np.array([0.0, 1.0, 0.0])
+    points = np.vstack([mid + thickness / 2 * normal, mid - thickness / 2 * normal])
+    normals = np.vstack([np.tile(normal, (len(mid), 1)), np.tile(-normal, (len(mid), 1))])
+    return points, normals
+
+
+def test_a_snapped_grasp_is_recentred_on_the_wall_it_crosses() -> None:
+    """A horizontal closing line (along x, at z = 0) centred at x = 0 crosses the 30 deg wall at
+    x = 0.017 and 0.023: both on one side of its centre, so the metric's jaws (each stops at the
+    centre) find one contact -> S_fc 2. Re-centred, the line's centre moves to the wall's middle
+    x = 0.02 (crossings at s = -+0.003, within the unchanged 0.06 width): each jaw meets a face at
+    30 deg to the line -> arctan(0.4) = 21.8 < 30 <= arctan(0.6) = 30.96 -> S_fc 0.6."""
+    from scipy.spatial import cKDTree
+
+    from pcrgn.geometry.grasp_quality import force_closure_coefficient
+    from pcrgn.grasp.antipodal import _recentre
+
+    points, normals = tilted_wall()
+    model = ObjectModelPoints(points, normals)
+    rotation = np.column_stack([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # a = -z, b = x
+    t = np.array([[0.0, 0.0, 0.02]])  # depth 0.02: the line's centre at the origin
+    before = GraspSet.from_poses(rotation[None], t, 0.06, 0.02)
+    assert force_closure_coefficient(before, model).tolist() == [2.0]
+    moved, widths = _recentre(cKDTree(points), points, rotation[None], t, np.array([0.06]), 0.02)
+    assert np.allclose(moved[0], [0.02, 0.0, 0.02], atol=5e-4) and widths.tolist() == [0.06]
+    after = GraspSet.from_poses(rotation[None], moved, widths, 0.02)
+    assert force_closure_coefficient(after, model).tolist() == [0.6]
+
+
+def test_snapped_variants_on_a_bowl_stay_force_closure() -> None:
+    """On the bowl's true model, the snapped variants (the odd blocks: plain, snapped per depth) are
+    force-closure nearly as often as the plain ones: here 92% against 100%. Without re-centring,
+    snapping a pair across the tilted wall left the wall beside the line's centre, and 43% were
+    (measured when the metric's jaws were made to stop at the centre, issue 7)."""
+    from pcrgn.geometry.grasp_quality import force_closure_coefficient
+    from pcrgn.grasp.antipodal import GSNET_DEPTHS, antipodal_grasps
+
+    points, normals = make_object("bowl", 0).surface_points()
+    grasps = antipodal_grasps(points, normals, 16, np.random.default_rng(0))
+    block = len(grasps) // (2 * len(GSNET_DEPTHS))
+    snapped = (np.arange(len(grasps)) // block) % 2 == 1
+    fc = force_closure_coefficient(grasps, ObjectModelPoints(points, normals)) < 2
+    assert fc[~snapped].mean() > 0.8
+    assert fc[snapped].mean() > 0.85 * fc[~snapped].mean()

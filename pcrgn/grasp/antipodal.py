@@ -7,7 +7,9 @@ through the pair's midpoint; the approach turns about the closing axis in `angle
 approach (GSNet's depths). graspnetAPI scores the contacts on the line through
 t + depth * approach, so that is where the pair's midpoint goes. A second variant of each
 grasp slides it back along its approach until the grasp point meets the surface, which is
-where the normal-aligned points that S_n counts are.
+where the normal-aligned points that S_n counts are, and then re-centres its closing line
+between the surfaces that line now crosses: each jaw only travels to the centre (the metric's
+S_fc), so a line whose surfaces lie on one side of its centre is no grasp.
 """
 
 from __future__ import annotations
@@ -105,8 +107,41 @@ def antipodal_grasps(
         grasps.append(GraspSet.from_poses(rotations, translations, pair_widths, depth))
         if snap_to_surface:
             snapped = _snap(tree, points, rotations, translations, pair_widths)
-            grasps.append(GraspSet.from_poses(rotations, snapped, pair_widths, depth))
+            snapped, snapped_widths = _recentre(tree, points, rotations, snapped, pair_widths, depth)
+            grasps.append(GraspSet.from_poses(rotations, snapped, snapped_widths, depth))
     return GraspSet(np.concatenate([g.array for g in grasps]))
+
+
+def _recentre(
+    tree: cKDTree,
+    points: np.ndarray,
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    widths: np.ndarray,
+    depth: float,
+    line_radius: float = 0.003,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Centre each grasp's closing line between the outermost surface points within `line_radius` of
+    it in its span, widening it (up to MAX_WIDTH) to keep WIDTH_MARGIN beyond them.
+
+    After a snap the line no longer runs through the pair it was built on: on a tilted wall it
+    crosses the wall beside its centre, with both surfaces on one side, where no jaw pair can
+    close on them (each jaw stops at the centre).
+    """
+    result, out_widths = translations.copy(), widths.copy()
+    for i, (rotation, t, w) in enumerate(zip(rotations, translations, widths)):
+        centre = t + depth * rotation[:, 0]
+        near = tree.query_ball_point(centre, w / 2 + line_radius)
+        if not near:
+            continue
+        local = (points[near] - centre) @ rotation
+        on = (local[:, 0] ** 2 + local[:, 2] ** 2 <= line_radius**2) & (np.abs(local[:, 1]) <= w / 2)
+        if not on.any():
+            continue
+        hi, lo = local[on, 1].max(), local[on, 1].min()
+        result[i] = t + 0.5 * (hi + lo) * rotation[:, 1]
+        out_widths[i] = min(max(w, hi - lo + WIDTH_MARGIN), MAX_WIDTH)
+    return result, out_widths
 
 
 def _snap(
