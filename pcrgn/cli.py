@@ -325,5 +325,89 @@ def seg_eval(
     )
 
 
+grasp_app = typer.Typer(help="Grasp labels and the grasp dataset (GraspNet layout).", no_args_is_help=True)
+app.add_typer(grasp_app, name="grasp")
+
+
+@grasp_app.command("labels")
+def grasp_labels(
+    split: str = typer.Option(None, help="Houses whose objects get prototypes: train | val | test."),
+    seeds: str = typer.Option(None, help="Comma-separated scene seeds (instead of --split)."),
+    out: Path = typer.Option(..., help="Label folder (a dataset's DIR/grasp_label); current files are kept."),
+    per_category: int = typer.Option(3, help="Prototypes per category (every instance maps to its nearest)."),
+    categories: str = typer.Option(None, help="Comma-separated categories (default: all)."),
+    max_points: int = typer.Option(None, help="Most label points per model (default: the settings' 160)."),
+    workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
+    address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
+) -> None:
+    """Label the prototypes' grasp grids with the benchmark's metric (cached by model and metric version)."""
+    from pcrgn.grasp.labels.driver import generate, split_jobs
+    from pcrgn.grasp.labels.grid import LabelSettings
+
+    scenes = _scene_seeds(split, seeds)
+    try:
+        settings = LabelSettings() if max_points is None else LabelSettings(max_points=max_points)
+        wanted = [c.strip() for c in categories.split(",")] if categories else None
+        jobs = split_jobs(scenes, out, per_category, wanted)
+        summaries = generate(jobs, out, settings, workers, address)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    made = [s for s in summaries if not s["cached"]]
+    points = sum(s["label_points"] for s in made)
+    cpu = sum(s["cpu_seconds"] for s in made)
+    typer.echo(
+        f"{len(made)} models labelled ({points} label points, {cpu:.0f} CPU-s), "
+        f"{len(summaries) - len(made)} already current; wrote {out}"
+    )
+
+
+@grasp_app.command("collect")
+def grasp_collect(
+    split: str = typer.Option(None, help="Scene split: train | val | test."),
+    seeds: str = typer.Option(None, help="Comma-separated scene seeds (instead of --split)."),
+    out: Path = typer.Option(..., help="Data set folder (GraspNet layout, docs/grasp_dataset.md); resumed."),
+    pieces: int = typer.Option(4, help="Pieces (approaches) per target object."),
+    categories: str = typer.Option(None, help="Comma-separated target categories (default: all)."),
+    objects_per_scene: int = typer.Option(None, help="At most this many targets per house (default: all)."),
+    camera: str = typer.Option("640x480", help="Camera size WxH."),
+    workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
+    address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
+) -> None:
+    """Drive to every target as PCRGN does, capture its views and write labelled pieces."""
+    from pcrgn.grasp.dataset.collect import CollectConfig, collect
+
+    scenes = _scene_seeds(split, seeds)
+    try:
+        width, height = (int(v) for v in camera.lower().split("x"))
+        wanted = tuple(c.strip() for c in categories.split(",")) if categories else None
+        config = CollectConfig(pieces, wanted, objects_per_scene, (width, height))
+        stats = collect(scenes, out, config, workers, address)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    typer.echo(
+        f"{stats['pieces']} pieces in {out} (fewest per category: {stats['min_pieces_per_category']}); "
+        f"this run: {sum(s['pieces'] for s in stats['run']['scenes'])} new in {stats['run']['seconds']:.0f} s; "
+        f"load time {stats['load_seconds']}"
+    )
+
+
+@grasp_app.command("show")
+def grasp_show(
+    data: Path = typer.Argument(..., help="A collected data set folder."),
+    out: Path = typer.Option(Path("out/grasp_piece.png"), help="PNG to write."),
+    piece: Path = typer.Option(None, help="A piece folder (default: the data set's first piece)."),
+    grasps: int = typer.Option(30, help="Labelled grasps to draw."),
+) -> None:
+    """Draw a piece: its cloud coloured by quality-graspness, labelled grasps red (high) to blue (low)."""
+    from pcrgn.grasp.dataset.layout import list_pieces
+    from pcrgn.grasp.dataset.show import save_piece_view
+
+    pieces = list_pieces(data)
+    if piece is None and not pieces:
+        raise typer.BadParameter(f"{data} holds no finished piece")
+    path = save_piece_view(data, piece or pieces[0], out, grasps)
+    typer.echo(f"wrote {path}")
+
+
 if __name__ == "__main__":
     app()

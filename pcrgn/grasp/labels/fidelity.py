@@ -9,7 +9,7 @@ labelled prototype in DIR:
   on the instance by the scale map and scored on the instance's own model (what sharing costs);
 - the oracle's grasp (dense antipodal sampling on the true model, as `agents/oracle.py`): the
   percentile, among the object's label points, of the quality-graspness of the label point
-  nearest its grasp point (the goal: the top decile).
+  nearest its grasp point t (the goal: the top decile).
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ def _oracle_percentile(labels, model: ObjectModelPoints, rng, scale=(1.0, 1.0, 1
     if scores.max() <= 0:
         return None
     best = grasps[int(np.argmax(scores))]
-    centre = best.translations[0] + best.depths[0] * best.rotations[0][:, 0]  # between the jaws
-    _, k = cKDTree(labels.points).query(centre * np.asarray(scale))
+    # the label point nearest its grasp point t, where the grid puts a grasp's point (on the surface)
+    _, k = cKDTree(labels.points).query(best.translations[0] * np.asarray(scale))
     q = labels.quality_graspness_raw
     return float(np.mean(q <= q[k]))
 

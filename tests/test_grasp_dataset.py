@@ -1,0 +1,153 @@
+"""The grasp dataset: label transfer by pose, scene collision labels, a tiny end-to-end collection, the CLI."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+from scipy.spatial.transform import Rotation
+from typer.testing import CliRunner
+
+from pcrgn.agents import pcrgn_agent
+from pcrgn.cli import app
+from pcrgn.geometry.grasp_quality import ObjectModelPoints
+from pcrgn.grasp.dataset import capture, layout
+from pcrgn.grasp.dataset.collect import CollectConfig, collect, labels_dir
+from pcrgn.grasp.dataset.transfer import LabelledModel, _box_surface, placed_grasps, scene_collision, transfer
+from pcrgn.grasp.labels.driver import PROTOTYPES_FILE
+from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings
+from pcrgn.grasp.labels.score import label_object
+from pcrgn.grasp.labels.sharing import Assignment, choose_prototypes, instances_of, save_prototypes
+from tests.test_grasp_labels import SMALL_BOX, box_model, nearest
+
+R = Rotation.from_euler("xyz", [0.2, -0.4, 1.3]).as_matrix()
+T = np.array([1.5, -0.7, 0.9])
+GRID = GraspGrid()
+
+
+def test_agent_constants_are_the_agents():
+    assert capture.HAND_VIEWS == pcrgn_agent.HAND_VIEWS
+    assert (capture.ARRIVAL_MARGIN, capture.PHYSICAL_MARGIN) == (
+        pcrgn_agent.ARRIVAL_MARGIN,
+        pcrgn_agent.PHYSICAL_MARGIN,
+    )
+
+
+@pytest.fixture(scope="module")
+def box_labels():
+    """The small box's labels at three points: top-face centre, and the +y face at mid-height and
+    5 mm above the bottom edge."""
+    model = box_model(SMALL_BOX)
+    points = [nearest(model, p) for p in ((0, 0, 0.03), (0, 0.015, 0.0), (0, 0.015, -0.025))]
+    return model, label_object(model, GRID, point_index=points)
+
+
+def test_transfer_is_exact_under_a_known_pose(box_labels):
+    model, labels = box_labels
+    labelled = LabelledModel(labels, model.points, GRID)
+    same = Assignment("box", 1, 1, (1.0, 1.0, 1.0))
+    moved = transfer(labels.points @ R.T + T, R, T, same, labelled)
+    assert np.array_equal(moved.index, [0, 1, 2]) and np.allclose(moved.surface_distance, 0, atol=1e-12)
+    # an instance 5% longer in x, 2% thinner in z: its points map back onto the prototype's
+    scale = (1 / 1.05, 1.0, 1 / 0.98)
+    instance_points = labels.points / np.array(scale)
+    moved = transfer(instance_points @ R.T + T, R, T, Assignment("box", 2, 1, scale), labelled)
+    assert np.array_equal(moved.index, [0, 1, 2])
+    # off the surface (2 cm out along the top normal): no label
+    off = transfer((labels.points[:1] + [0, 0, 0.02]) @ R.T + T, R, T, same, labelled)
+    assert off.index[0] == -1 and off.surface_distance[0] > 0.019
+    # placed grasps are the grid's, turned and moved with the object
+    g = placed_grasps(labelled, same, R, T, np.array([0]), np.array([5]), np.array([2]), np.array([1]))
+    assert np.allclose(g.rotations[0], R @ GRID.rotations[5, 2]) and np.allclose(
+        g.translations[0], R @ labels.points[0] + T
+    )
+
+
+def test_scene_collision_labels_on_a_table(box_labels):
+    """The box stands on a table (a 0.4 x 0.4 x 0.02 slab whose top is the box's bottom, z = -0.03),
+    everything turned by (R, T). Side grasps closing along x at the +y face: at mid-height the
+    gripper's 2 cm height band (z in +-0.01) is clear of the table; 5 mm above the bottom edge it
+    reaches 5 mm into the table: collision. From above at the top centre: clear. Grasps scoring 0
+    on the box are not evaluated (True)."""
+    model, labels = box_labels
+    labelled = LabelledModel(labels, model.points, GRID)
+    plate, normals = _box_surface((0, 0, -0.04), (0.2, 0.2, 0.01), R, T, 0.003)
+    scene = ObjectModelPoints(plate, normals)
+    collision = scene_collision(labelled, Assignment("box", 1, 1, (1.0, 1.0, 1.0)), R, T, scene)
+    assert np.all(collision[labels.score <= 0])
+    side = int(np.argmin(np.linalg.norm(GRID.views - [0, 1, 0], axis=1)))  # approach -y, towards the face
+    along_x = int(np.argmax(np.abs(GRID.rotations[side, :, 0, 1])))
+    assert np.all(labels.score[1, side, along_x] > 0) and np.all(labels.score[2, side, along_x] > 0)
+    assert not collision[1, side, along_x].any()
+    assert collision[2, side, along_x].all()
+    top = int(np.argmax(GRID.views[:, 2]))
+    best = np.unravel_index(np.argmax(labels.score[0, top]), labels.score[0, top].shape)
+    assert labels.score[0, top][best] == 50 and not collision[0, top][best]
+    assert not collision[0][labels.score[0] > 0].all() and collision[2][labels.score[2] > 0].any()
+
+
+TINY = LabelSettings(views=12, angles=2, depths=(0.02,), min_points=4, max_points=4)
+
+
+@pytest.fixture(scope="module")
+def collected(tmp_path_factory):
+    out = tmp_path_factory.mktemp("grasp_data")
+    save_prototypes(labels_dir(out) / PROTOTYPES_FILE, choose_prototypes(instances_of([0]), 10), {"scene_seeds": [0]})
+    config = CollectConfig(pieces_per_object=2, objects_per_scene=1, camera=(160, 120), settings=TINY)
+    start = time.perf_counter()
+    stats = collect([0], out, config)
+    return out, config, stats, time.perf_counter() - start
+
+
+def test_tiny_collection_writes_labelled_pieces(collected):
+    out, _, stats, _ = collected
+    pieces = layout.list_pieces(out)
+    assert stats["pieces"] == len(pieces) == 2 and stats["pieces_per_category"] == {"mug": 2}
+    piece = layout.load_piece(pieces[0])
+    n = len(piece["points"])
+    assert n > 100 and piece["normals"].shape == (n, 3) and piece["label_index"].shape == (n,)
+    labelled = piece["label_index"] >= 0
+    assert labelled.mean() > 0.8 and np.all(piece["label_index"] < 4)
+    assert np.all(np.isfinite(piece["quality_graspness"][labelled]))
+    assert np.all((piece["quality_graspness"][labelled] >= 0) & (piece["quality_graspness"][labelled] <= 1))
+    assert np.all(np.isnan(piece["quality_graspness"][~labelled]))
+    assert piece["camera_poses"].shape[0] == len(piece.meta["cameras"]) and piece.meta["cameras"][0] == "head"
+    assert piece.meta["category"] == "mug" and piece.meta["exact_labels"]  # every instance of house 0 is a prototype
+    # frames in GraspNet's layout: depth in mm, labels the instance ids
+    depth = np.asarray(Image.open(pieces[0] / "depth" / "0000.png"))
+    label = np.asarray(Image.open(pieces[0] / "label" / "0000.png"))
+    assert depth.dtype == np.uint16 and depth.shape == (120, 160) and (label == 1).any()
+    collision, _ = layout.load_collision(out / piece.meta["collision_file"])
+    assert collision.shape == (4, 12, 2, 1)
+    start = time.perf_counter()
+    layout.load_piece(pieces[1])
+    assert time.perf_counter() - start < 0.05
+    # the two pieces differ: another stopping pose, or the same one with the hand views turned
+    other = layout.load_piece(pieces[1]).meta
+    assert (piece.meta["base"], piece.meta["hand_turn_offset"]) != (other["base"], other["hand_turn_offset"])
+
+
+def test_collection_resumes_and_refuses_other_settings(collected):
+    out, config, _, _ = collected
+    again = collect([0], out, config)
+    assert again["run"]["scenes"][0]["pieces"] == 0 and again["run"]["scenes"][0]["skipped"] == 2
+    other = CollectConfig(
+        pieces_per_object=2, objects_per_scene=1, camera=(160, 120), settings=TINY, target_voxel=0.004
+    )
+    with pytest.raises(ValueError, match="use another --out"):
+        collect([0], out, other)
+
+
+def test_cli_show_and_collect_arguments(collected, tmp_path):
+    out, *_ = collected
+    runner = CliRunner()
+    png = tmp_path / "piece.png"
+    result = runner.invoke(app, ["grasp", "show", str(out), "--out", str(png), "--grasps", "5"])
+    assert result.exit_code == 0, result.output
+    assert png.exists() and Image.open(png).size[0] > 500
+    bad = runner.invoke(app, ["grasp", "collect", "--split", "train", "--seeds", "0", "--out", str(tmp_path / "x")])
+    assert bad.exit_code != 0 and "exactly one" in bad.output
+    bad = runner.invoke(app, ["grasp", "collect", "--seeds", "0", "--out", str(tmp_path / "x"), "--categories", "cup"])
+    assert bad.exit_code != 0 and "unknown categories" in bad.output
