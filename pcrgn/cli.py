@@ -242,6 +242,7 @@ def seg_train(
     checkpoint_every: int = typer.Option(100, help="Steps between checkpoints."),
     threads: int = typer.Option(2, help="Torch CPU threads."),
     seed: int = typer.Option(0, help="Seed of the initial weights and the batches."),
+    init: Path = typer.Option(None, help="Start a new run from these weights (e.g. the shipped segmenter)."),
 ) -> None:
     """Train the YOLACT-style segmenter; resumable, validated, logged to OUT/log.txt."""
     from pcrgn.perception.learned.model import YolactConfig
@@ -259,7 +260,7 @@ def seg_train(
             seed=seed,
             model=model,
         )
-        summary = train(data, val, out, config)
+        summary = train(data, val, out, config, init)
     except (ValueError, FileNotFoundError) as error:
         raise typer.BadParameter(str(error)) from None
     typer.echo(f"best validation mask AP {summary['best_val_ap']:.3f} after {summary['steps']} steps; wrote {out}")

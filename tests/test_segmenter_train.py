@@ -124,3 +124,10 @@ def test_weights_of_another_shape_are_refused(trained_weights, tmp_path) -> None
     torch.save(payload, path)
     with pytest.raises(WeightsError, match="do not fit"):
         load_weights(path)
+
+
+def test_a_new_run_can_start_from_trained_weights(trained_weights, dataset, tmp_path) -> None:
+    train(dataset, dataset, tmp_path / "more", tiny(2), init=trained_weights)
+    assert f"initialised from {trained_weights}" in (tmp_path / "more" / "log.txt").read_text()
+    with pytest.raises(ValueError, match="another shape"):
+        train(dataset, dataset, tmp_path / "other", tiny(2, model=YolactConfig(width=12)), init=trained_weights)

@@ -33,6 +33,10 @@ class PostprocessConfig:
             raise ValueError("top_k and max_detections must be at least 1")
 
 
+AP_POSTPROCESS = PostprocessConfig(score_threshold=0.05)
+"""For COCO AP: keep low-scoring detections too, as COCO evaluation expects (the agent uses 0.3)."""
+
+
 @dataclass(frozen=True)
 class Instances:
     """One image's detections; boxes in pixels of the mask size."""

@@ -17,6 +17,7 @@ from pcrgn.perception.learned.categories import NETWORK_SCALE, OBJECT_IDS, SEG_C
 from pcrgn.perception.learned.coco import decode_mask
 from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
 from pcrgn.perception.learned.image import upsample_mask
+from pcrgn.perception.learned.postprocess import AP_POSTPROCESS
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
 from pcrgn.perception.learned.weights import SHIPPED, load_weights, save_weights, write_manifest
 
@@ -177,7 +178,7 @@ def evaluate_segmenter(
     """Everything `pcrgn seg eval` writes: AP terms, per category, latency of both backends beside the
     renderer's frame time from the same run, and the run's settings."""
     torch.set_num_threads(1)
-    segmenter = LearnedSegmenter(weights, backend=backend)
+    segmenter = LearnedSegmenter(weights, backend=backend, postprocess=AP_POSTPROCESS)
     result = score_views(segmenter, images, entries, annotations)
     sample = images[:: max(len(images) // 20, 1)][:20]
     latency = {"frame": f"{NETWORK_SCALE * images[0].shape[1]}x{NETWORK_SCALE * images[0].shape[0]}", "threads": 1}

@@ -22,8 +22,8 @@ from pcrgn.perception.learned.data import SegDataset, collate
 from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
 from pcrgn.perception.learned.loss import LossConfig, yolact_loss
 from pcrgn.perception.learned.model import Yolact, YolactConfig
-from pcrgn.perception.learned.postprocess import PostprocessConfig, detect
-from pcrgn.perception.learned.weights import save_weights
+from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, PostprocessConfig, detect
+from pcrgn.perception.learned.weights import load_weights, save_weights
 
 LOSS_TERMS = ("classes", "boxes", "masks", "semantic", "total")
 
@@ -102,7 +102,7 @@ def batch_for(dataset: SegDataset, config: TrainConfig, step: int):
     return collate([dataset.sample(int(i), rng) for i in indices])
 
 
-def validate(model: Yolact, dataset: SegDataset, limit: int, post: PostprocessConfig = PostprocessConfig()) -> dict:
+def validate(model: Yolact, dataset: SegDataset, limit: int, post: PostprocessConfig = AP_POSTPROCESS) -> dict:
     """Mask AP over the object categories on the first `limit` images of `dataset`."""
     model.eval()
     predictions = []
@@ -119,8 +119,11 @@ def validate(model: Yolact, dataset: SegDataset, limit: int, post: PostprocessCo
     return mask_ap(infos, annotations, predictions)
 
 
-def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConfig()) -> dict:
-    """Train (or resume) a run in `out`; returns the run's summary (best val AP, steps, wall time)."""
+def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConfig(), init: Path | None = None) -> dict:
+    """Train (or resume) a run in `out`; returns the run's summary (best val AP, steps, wall time).
+
+    `init`: a weights file to start a new run from (e.g. the shipped segmenter, to go on training
+    in a later session, since checkpoints are not kept in the repository); ignored on resume."""
     torch.set_num_threads(config.threads)
     run = Run(out, config)
     train_set, val_set = SegDataset(data), SegDataset(val_data, limit=config.val_limit)
@@ -137,6 +140,12 @@ def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConf
         state = saved["state"]
         run.log(f"resumed at step {state['step']}")
     else:
+        if init is not None:
+            start, _ = load_weights(init)
+            if start.config != model.config:
+                raise ValueError(f"{init} has another shape ({start.config}) than this run's model ({model.config})")
+            model.load_state_dict(start.state_dict())
+            run.log(f"initialised from {init}")
         run.log(f"training {len(train_set)} images, validating on {len(val_set)}; config in config.json")
     running = dict.fromkeys(LOSS_TERMS, 0.0)
     started = time.perf_counter() - state["wall"]

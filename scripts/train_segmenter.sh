@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Rebuild the shipped segmenter from nothing: collect its data sets, train it, export it into the
+# package (weights, ONNX graph, manifests). Resumable at every step: rerun after an interruption.
+# Each command runs on one core (--workers 1, --threads 1); on an idle 2-core machine raise them.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+data="${DATA:-data}"
+run="${RUN:-runs/seg_main}"
+pcrgn seg collect --split train --out "$data/seg_train" --workers "${WORKERS:-1}"
+pcrgn seg collect --split val --out "$data/seg_val" --workers "${WORKERS:-1}"
+pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "$run" --steps 7000 --batch-size 8 \
+  --threads "${THREADS:-1}"
+pcrgn seg export --weights "$run/best.pt" --val "$data/seg_val"
