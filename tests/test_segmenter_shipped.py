@@ -1,0 +1,80 @@
+"""The shipped segmenter: its files check out, it finds the objects of fixed val frames (golden
+test), and PCRGN runs the normal track (no ground-truth masks) on it."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pcrgn.bench.run import EvalConfig, run_episode
+from pcrgn.geometry.camera import Intrinsics
+from pcrgn.geometry.frame import Frame
+from pcrgn.perception.learned.categories import OBJECT_IDS, SEG_CATEGORIES
+from pcrgn.perception.learned.coco import decode_mask
+from pcrgn.perception.learned.collect import iter_scene_views
+from pcrgn.perception.learned.runtime import LearnedSegmenter
+from pcrgn.perception.learned.weights import SHIPPED, check_manifest, manifest_path
+from pcrgn.perception.registry import shared_segmenter
+from pcrgn.sim.world import World
+
+GOLDEN_SCENE, GOLDEN_VIEWS = 64, tuple(range(0, 50, 5))
+"""Ten views of the first val scene, as the benchmark renders them (no randomisation)."""
+MEAN_IOU_BAR = 0.45
+"""Mean, over the object instances of those views, of the best same-category mask IoU (a missed
+instance counts 0). Measured for the shipped weights: 0.50 over 24 instances (14 found, at IoU
+0.69-0.94; 10 missed)."""
+
+
+def test_the_shipped_files_match_their_manifests() -> None:
+    for path in (SHIPPED, SHIPPED.with_suffix(".onnx")):
+        assert manifest_path(path).is_file(), path
+        assert check_manifest(path)["bytes"] == path.stat().st_size
+        assert path.stat().st_size < 20_000_000  # the repository's limit per weights file
+    manifest = json.loads(manifest_path(SHIPPED).read_text())
+    assert manifest["backend"] in ("torch", "onnxruntime") and "pcrgn seg export" in manifest["command"]
+
+
+@pytest.fixture(scope="module")
+def full_world() -> World:
+    """A world with the agents' 640x480 cameras (the shared test world renders at 320x240)."""
+    return World()
+
+
+@pytest.fixture(scope="module")
+def golden_views(full_world):
+    return list(iter_scene_views(GOLDEN_SCENE, 50, randomize=False, world=full_world, indices=GOLDEN_VIEWS))
+
+
+def test_golden_frames_are_segmented_as_measured(golden_views) -> None:
+    segmenter = LearnedSegmenter()
+    ious = []
+    for view in golden_views:
+        found = segmenter.instances(view.image)
+        for a in view.annotations:
+            if a["category_id"] not in OBJECT_IDS or a["iscrowd"]:
+                continue
+            truth = decode_mask(a["segmentation"])
+            same = [m for c, m in zip(found.classes, found.masks) if c == a["category_id"] - 1]
+            ious.append(
+                max((np.logical_and(m, truth).sum() / np.logical_or(m, truth).sum() for m in same), default=0.0)
+            )
+    assert len(ious) >= 10
+    assert np.mean(ious) >= MEAN_IOU_BAR, (np.mean(ious), len(ious))
+
+
+def test_detections_at_the_agents_resolution(golden_views) -> None:
+    segmenter = shared_segmenter("learned")
+    rgb = np.repeat(np.repeat(golden_views[0].image, 2, axis=0), 2, axis=1)
+    frame = Frame("head", rgb, np.ones(rgb.shape[:2], np.float32), Intrinsics.default(640, 480), np.eye(4), 0.0)
+    detections = segmenter.detect(frame)
+    assert detections and all(d.mask.shape == (480, 640) and d.category in SEG_CATEGORIES for d in detections)
+    assert all(0.0 < d.score <= 1.0 and d.instance_id is None for d in detections)
+
+
+def test_pcrgn_finds_the_target_on_the_normal_track_without_ground_truth(full_world) -> None:
+    result = run_episode(EvalConfig("pcrgn", "normal", clock="sim"), GOLDEN_SCENE, 0, full_world)
+    assert result["segmenter"] == "learned"
+    assert result["error"] is None
+    assert result["search"] > 0, result["failure"]
