@@ -1,4 +1,4 @@
-"""The baseline, modelled on the MRGNC organizers' agent (SPEC.md).
+"""The baseline, modelled on the MRGNC organizers' agent (docs/rules.md).
 
 It drives to a fixed pose per room (the free spot nearest the room's centre), looks around,
 and with ground-truth segmentation (easy mode only) picks out the target by category inside

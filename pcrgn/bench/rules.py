@@ -1,4 +1,4 @@
-"""The MRGNC scoring rules (SPEC.md), as pure functions of what happened in an episode.
+"""The MRGNC scoring rules (docs/rules.md), as pure functions of what happened in an episode.
 
 Search: `(1 - T_search/600) * alpha` when arrival is declared within 1.5 m (3-D, base origin
 on the floor to the target's centre); alpha 40 (easy, normal) or 100 (search track).
