@@ -30,7 +30,7 @@ FINGER_LENGTH = 0.06
 FINGER_WIDTH = 0.01
 FINGER_HEIGHT = 0.02
 BASE_DEPTH = 0.02
-"""Gripper dimensions of SPEC.md (m); the collision model of the grasp metric uses the same."""
+"""Gripper dimensions of the rules (docs/rules.md, m); the collision model of the grasp metric uses the same."""
 
 
 @dataclass(frozen=True)
