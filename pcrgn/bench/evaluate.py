@@ -6,7 +6,7 @@ are saved after each episode; a rerun with the same --out skips what is already 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from pathlib import Path
 
 from rich.progress import (
@@ -20,6 +20,7 @@ from rich.progress import (
 
 from pcrgn.bench import results
 from pcrgn.bench.run import EvalConfig, run_episode
+from pcrgn.parallel import in_process, run_jobs
 
 _WORLD = None
 
@@ -32,29 +33,6 @@ def _episode_in_worker(config: EvalConfig, scene_seed: int, episode_seed: int) -
     if _WORLD is None:
         _WORLD = World()
     return run_episode(config, scene_seed, episode_seed, _WORLD)
-
-
-def _serial(config: EvalConfig, pending: list[tuple[int, int]]) -> Iterable[dict]:
-    for scene_seed, episode_seed in pending:
-        yield _episode_in_worker(config, scene_seed, episode_seed)
-
-
-def _on_ray(config: EvalConfig, pending: list[tuple[int, int]], workers: int, address: str | None) -> Iterable[dict]:
-    import ray
-
-    if address:
-        ray.init(address=address, log_to_driver=False)
-    else:
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-    try:
-        remote = ray.remote(num_cpus=1)(_episode_in_worker)
-        # Episodes of one scene go together so that a worker reuses its built house.
-        futures = [remote.remote(config, s, e) for s, e in sorted(pending)]
-        while futures:
-            done, futures = ray.wait(futures, num_returns=1)
-            yield ray.get(done[0])
-    finally:
-        ray.shutdown()
 
 
 def evaluate(
@@ -70,7 +48,9 @@ def evaluate(
     episodes = results.load(out, header)
     done = {(e["scene_seed"], e["episode_seed"]) for e in episodes}
     pending = [pair for pair in dict.fromkeys(pairs) if pair not in done]
-    stream = _serial(config, pending) if workers <= 1 and not address else _on_ray(config, pending, workers, address)
+    # On Ray, episodes of one scene go together so that a worker reuses its built house.
+    order = pending if in_process(workers, address) else sorted(pending)
+    stream = run_jobs(_episode_in_worker, [(config, s, e) for s, e in order], workers, address)
     columns = (
         TextColumn(f"{config.agent} {config.track}"),
         BarColumn(),

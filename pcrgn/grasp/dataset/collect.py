@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -40,6 +40,7 @@ from pcrgn.grasp.labels.sharing import (
     load_prototypes,
     save_prototypes,
 )
+from pcrgn.parallel import run_jobs
 from pcrgn.sim.splits import split_seeds
 
 PIECES_PER_OBJECT = 4
@@ -268,28 +269,6 @@ def _collision(out, seed, index, model, assignment, rotation, position, key, wor
 
 
 # ----- many scenes --------------------------------------------------------------------------------
-def _serial(pending, out, config) -> Iterator[dict]:
-    for seed in pending:
-        yield collect_scene(seed, out, config)
-
-
-def _on_ray(pending, out, config, workers: int, address: str | None) -> Iterator[dict]:
-    import ray
-
-    if address:
-        ray.init(address=address, log_to_driver=False)
-    else:
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-    try:
-        remote = ray.remote(num_cpus=1)(collect_scene)
-        futures = [remote.remote(seed, str(Path(out).resolve()), config) for seed in pending]
-        while futures:
-            done, futures = ray.wait(futures, num_returns=1)
-            yield ray.get(done[0])
-    finally:
-        ray.shutdown()
-
-
 def dataset_stats(out: Path, sample: int = 20) -> dict:
     """Pieces per category over every finished piece, and the load time of a sample of them."""
     pieces = layout.list_pieces(out)
@@ -336,9 +315,7 @@ def collect(
     seeds = list(dict.fromkeys(int(s) for s in seeds))
     start = time.perf_counter()
     prototypes_for(out, config.per_category)
-    stream = (
-        _serial(seeds, out, config) if workers <= 1 and not address else _on_ray(seeds, out, config, workers, address)
-    )
+    stream = run_jobs(collect_scene, [(seed, Path(out).resolve(), config) for seed in seeds], workers, address)
     columns = (
         TextColumn("grasp collect"),
         BarColumn(),

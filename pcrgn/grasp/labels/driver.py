@@ -8,7 +8,7 @@ whose metric, settings or geometry changed. Jobs run biggest first, so the last 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from rich.progress import (
@@ -23,6 +23,7 @@ from rich.progress import (
 from pcrgn.grasp.labels import cache
 from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings
 from pcrgn.grasp.labels.sharing import PER_CATEGORY, choose_prototypes, instances_of, save_prototypes
+from pcrgn.parallel import run_jobs
 
 PROTOTYPES_FILE = "prototypes.json"
 
@@ -60,28 +61,6 @@ def labels_for(category: str, seed: int, directory: Path, settings: LabelSetting
     }
 
 
-def _serial(jobs, directory, settings) -> Iterator[dict]:
-    for category, seed in jobs:
-        yield labels_for(category, seed, directory, settings)
-
-
-def _on_ray(jobs, directory, settings, workers: int, address: str | None) -> Iterator[dict]:
-    import ray
-
-    if address:
-        ray.init(address=address, log_to_driver=False)
-    else:
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-    try:
-        remote = ray.remote(num_cpus=1)(labels_for)
-        futures = [remote.remote(c, s, str(Path(directory).resolve()), settings) for c, s in jobs]
-        while futures:
-            done, futures = ray.wait(futures, num_returns=1)
-            yield ray.get(done[0])
-    finally:
-        ray.shutdown()
-
-
 def generate(
     jobs: Iterable[tuple[str, int]],
     directory: Path,
@@ -94,11 +73,8 @@ def generate(
     settings = settings or LabelSettings()
     jobs = list(dict.fromkeys((str(c), int(s)) for c, s in jobs))
     start = time.perf_counter()
-    stream = (
-        _serial(jobs, directory, settings)
-        if workers <= 1 and not address
-        else _on_ray(jobs, directory, settings, workers, address)
-    )
+    folder = Path(directory).resolve()
+    stream = run_jobs(labels_for, [(c, s, folder, settings) for c, s in jobs], workers, address)
     columns = (
         TextColumn("grasp labels"),
         BarColumn(),

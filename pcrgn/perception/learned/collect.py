@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pcrgn.parallel import run_jobs
 from pcrgn.perception.learned import coco
 from pcrgn.perception.learned.categories import NETWORK_SCALE
 from pcrgn.perception.learned.image import downsample_labels, downsample_rgb
@@ -181,28 +182,6 @@ def _finished(out: Path, seed: int, config: CollectConfig) -> bool:
     return True
 
 
-def _serial(pending: list[int], out: Path, config: CollectConfig) -> Iterator[dict]:
-    for seed in pending:
-        yield collect_scene(seed, out, config)
-
-
-def _on_ray(pending: list[int], out: Path, config: CollectConfig, workers: int, address: str | None) -> Iterator[dict]:
-    import ray
-
-    if address:
-        ray.init(address=address, log_to_driver=False)
-    else:
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-    try:
-        remote = ray.remote(num_cpus=1)(collect_scene)
-        futures = [remote.remote(seed, str(Path(out).resolve()), config) for seed in pending]
-        while futures:
-            done, futures = ray.wait(futures, num_returns=1)
-            yield ray.get(done[0])
-    finally:
-        ray.shutdown()
-
-
 def merge(out: Path) -> dict:
     """Merge every shard in ``out/shards`` into ``out/annotations.json``; the dataset dict."""
     out = Path(out)
@@ -240,11 +219,7 @@ def collect(
     seeds = list(dict.fromkeys(int(s) for s in seeds))
     pending = [seed for seed in seeds if not _finished(out, seed, config)]
     start = time.perf_counter()
-    stream = (
-        _serial(pending, out, config)
-        if workers <= 1 and not address
-        else _on_ray(pending, out, config, workers, address)
-    )
+    stream = run_jobs(collect_scene, [(seed, out.resolve(), config) for seed in pending], workers, address)
     columns = (
         TextColumn("seg collect"),
         BarColumn(),
