@@ -11,7 +11,7 @@ import torch
 from pcrgn.perception.learned.boxes import anchors_for, box_iou, decode, encode, fast_nms, match
 from pcrgn.perception.learned.categories import SEG_CATEGORIES, category_id
 from pcrgn.perception.learned.data import make_target
-from pcrgn.perception.learned.image import downsample_labels, downsample_rgb, upsample_mask
+from pcrgn.perception.learned.image import downsample_labels, downsample_rgb
 from pcrgn.perception.learned.model import Yolact, YolactConfig
 from pcrgn.perception.learned.postprocess import PostprocessConfig, assemble_masks, box_crop, detect
 
@@ -123,7 +123,6 @@ def test_resampling_between_frame_and_network() -> None:
     assert small[0, 0].tolist() == [20, 30, 40]  # (50 + 3 * 10) / 4, ...
     labels = np.arange(16).reshape(4, 4)
     assert downsample_labels(labels, 2).tolist() == [[5, 7], [13, 15]]
-    assert upsample_mask(np.array([[True, False]]), 2).tolist() == [[True, True, False, False]] * 2
     with pytest.raises(ValueError, match="divide"):
         downsample_rgb(np.zeros((5, 4, 3), dtype=np.uint8), 2)
 

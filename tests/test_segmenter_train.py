@@ -83,8 +83,7 @@ def test_onnx_runtime_agrees_with_torch(trained_weights, dataset) -> None:
     frame_rgb = np.repeat(np.repeat(rgb, 2, axis=0), 2, axis=1)  # a 640x480 frame as the agent gets it
     torch_seg = LearnedSegmenter(trained_weights, backend="torch")
     onnx_seg = LearnedSegmenter(trained_weights, backend="onnxruntime")
-    images = np.ascontiguousarray(rgb.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
-    a, b = torch_seg._run(images), onnx_seg._run(images)
+    a, b = torch_seg.outputs(rgb), onnx_seg.outputs(rgb)
     for name in a:
         assert torch.allclose(a[name], b[name], atol=1e-4), name
     found_torch, found_onnx = torch_seg.instances(frame_rgb), onnx_seg.instances(frame_rgb)

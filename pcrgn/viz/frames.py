@@ -23,10 +23,23 @@ def depth_colours(depth: np.ndarray, max_depth: float | None = None) -> np.ndarr
     return rgb
 
 
+def instance_colours(ids: np.ndarray) -> np.ndarray:
+    """(..., 3) float RGB (0-255) of each instance id: a fixed hash, so an id keeps its colour."""
+    ids = np.asarray(ids, dtype=np.int64)
+    return np.stack([(ids * 97) % 255, (ids * 57 + 80) % 255, (ids * 151 + 40) % 255], axis=-1).astype(float)
+
+
+def label_mask(ax, mask: np.ndarray, text: str, alpha: float = 0.4) -> None:
+    """Write `text` at the centre of `mask`'s pixels, white on a translucent black box."""
+    rows, cols = np.nonzero(mask)
+    box = {"facecolor": "black", "alpha": alpha, "pad": 1, "lw": 0}
+    ax.text(cols.mean(), rows.mean(), text, fontsize=6, color="white", ha="center", bbox=box)
+
+
 def segmentation_overlay(rgb: np.ndarray, segmentation: np.ndarray, alpha: float = 0.5) -> np.ndarray:
     """The RGB image with each instance tinted by a colour derived from its id."""
     ids = segmentation.astype(np.int64)
-    palette = np.stack([(ids * 97) % 255, (ids * 57 + 80) % 255, (ids * 151 + 40) % 255], axis=-1).astype(float)
+    palette = instance_colours(ids)
     mixed = np.where(ids[..., None] > 0, (1 - alpha) * rgb + alpha * palette, rgb)
     return mixed.astype(np.uint8)
 
@@ -44,17 +57,9 @@ def save_frame_strip(path: Path, frame: Frame) -> Path:
     if frame.segmentation is not None and frame.instances:
         ax = np.atleast_1d(axes)[-1]
         for instance, (category, name) in frame.instances.items():
-            rows, cols = np.nonzero(frame.segmentation == instance)
-            if len(rows) > 150 and category != "wall":
-                ax.text(
-                    cols.mean(),
-                    rows.mean(),
-                    name,
-                    fontsize=6,
-                    color="white",
-                    ha="center",
-                    bbox={"facecolor": "black", "alpha": 0.4, "pad": 1, "lw": 0},
-                )
+            mask = frame.segmentation == instance
+            if mask.sum() > 150 and category != "wall":
+                label_mask(ax, mask, name)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -1,4 +1,5 @@
-"""From the agent's frames to the network's resolution and back (numpy only).
+"""From the agent's frames to the network's resolution (numpy only); masks come back at the
+frame's own resolution from the mask assembly (`postprocess.py`).
 
 The collector stores images exactly as the runtime will feed them, so train and test see the
 same resampling.
@@ -28,10 +29,3 @@ def downsample_labels(labels: np.ndarray, factor: int) -> np.ndarray:
     if h % factor or w % factor:
         raise ValueError(f"labels {w}x{h} do not divide by the downsampling factor {factor}")
     return labels[factor // 2 :: factor, factor // 2 :: factor]
-
-
-def upsample_mask(mask: np.ndarray, factor: int) -> np.ndarray:
-    """(H*f, W*f) bool: each network pixel repeated over its block of the agent's frame."""
-    if factor == 1:
-        return mask
-    return np.repeat(np.repeat(mask, factor, axis=0), factor, axis=1)

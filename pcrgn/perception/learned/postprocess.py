@@ -90,9 +90,7 @@ def detect(
         boxes = decode(outputs["boxes"][b, candidates], anchors[candidates]).clamp(0.0, 1.0)
         index, classes, kept = fast_nms(boxes, scores[candidates].T, config.nms_iou, config.top_k)
         good = kept >= config.score_threshold
-        index, classes, kept = index[good][: config.max_detections], classes[good], kept[good]
-        classes = classes[: len(index)]
-        kept = kept[: len(index)]
+        index, classes, kept = (x[good][: config.max_detections] for x in (index, classes, kept))
         masks = assemble_masks(
             outputs["prototypes"][b], outputs["coefficients"][b, candidates[index]], boxes[index], size
         )

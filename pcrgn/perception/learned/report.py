@@ -16,10 +16,10 @@ import torch
 from pcrgn.perception.learned.categories import NETWORK_SCALE, OBJECT_IDS, SEG_CATEGORIES
 from pcrgn.perception.learned.coco import decode_mask
 from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
-from pcrgn.perception.learned.image import upsample_mask
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
 from pcrgn.perception.learned.weights import SHIPPED, load_weights, save_weights, write_manifest
+from pcrgn.viz.frames import instance_colours, label_mask
 
 
 def rendered_views(seeds: list[int]) -> tuple[list[np.ndarray], list[dict], list[dict]]:
@@ -83,13 +83,12 @@ def render_latency(seed: int, frames: int = 10) -> float:
     return 1000 * statistics.median(times)
 
 
-def backends_agree(weights: Path, images, tolerance: float = 1e-3) -> tuple[bool, float]:
-    """Whether torch and ONNX Runtime give the same raw outputs (max abs difference) and detections."""
-    a, b = LearnedSegmenter(weights, backend="torch"), LearnedSegmenter(weights, backend="onnxruntime")
+def backends_agree(a: LearnedSegmenter, b: LearnedSegmenter, images, tolerance: float = 1e-3) -> tuple[bool, float]:
+    """Whether two segmenters (torch and ONNX Runtime) give the same raw outputs (the largest
+    absolute difference is returned too) and the same detections."""
     worst, same = 0.0, True
     for image in images:
-        batch = np.ascontiguousarray(image.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
-        out_a, out_b = a._run(batch), b._run(batch)
+        out_a, out_b = a.outputs(image), b.outputs(image)
         worst = max(worst, max(float((out_a[k] - out_b[k]).abs().max()) for k in out_a))
         found_a, found_b = a.instances(image), b.instances(image)
         same &= np.array_equal(found_a.classes, found_b.classes)
@@ -105,9 +104,9 @@ def export(weights: Path, out: Path, images, command: str) -> dict:
     target = out / SHIPPED.name
     save_weights(target, model, info)
     export_onnx(model, target.with_suffix(".onnx"))
-    torch_ms = frame_latency(LearnedSegmenter(target, backend="torch"), images)
-    onnx_ms = frame_latency(LearnedSegmenter(target, backend="onnxruntime"), images)
-    agree, difference = backends_agree(target, images[:8])
+    on_torch, on_onnx = LearnedSegmenter(target, backend="torch"), LearnedSegmenter(target, backend="onnxruntime")
+    torch_ms, onnx_ms = frame_latency(on_torch, images), frame_latency(on_onnx, images)
+    agree, difference = backends_agree(on_torch, on_onnx, images[:8])
     backend = "onnxruntime" if agree and onnx_ms < torch_ms else "torch"
     timing = {"torch_ms": round(torch_ms, 1), "onnxruntime_ms": round(onnx_ms, 1), "max_output_difference": difference}
     write_manifest(target, {"backend": backend, "command": command, "info": info, "latency": timing})
@@ -142,18 +141,8 @@ def save_predictions(path: Path, segmenter: LearnedSegmenter, images, entries, a
         for ax, (title, items) in zip(axes[row], (("ground truth", truth), ("predicted", predicted))):
             ax.imshow(_overlay(images[i], [m for _, m, _ in items]))
             for name, mask, score in items:
-                rows, cols = np.nonzero(mask)
-                if len(rows) >= 12:
-                    label = name if title == "ground truth" else f"{name} {score:.2f}"
-                    ax.text(
-                        cols.mean(),
-                        rows.mean(),
-                        label,
-                        fontsize=6,
-                        color="white",
-                        ha="center",
-                        bbox={"facecolor": "black", "alpha": 0.5, "pad": 1, "lw": 0},
-                    )
+                if mask.sum() >= 12:
+                    label_mask(ax, mask, name if title == "ground truth" else f"{name} {score:.2f}", alpha=0.5)
             ax.set_title(f"scene {entries[i].get('scene_seed')}, view {entries[i].get('view')}: {title}")
             ax.axis("off")
     fig.tight_layout()
@@ -163,12 +152,10 @@ def save_predictions(path: Path, segmenter: LearnedSegmenter, images, entries, a
 
 
 def _overlay(image: np.ndarray, masks: list[np.ndarray], alpha: float = 0.55) -> np.ndarray:
+    """The image with the k-th mask tinted in instance colour k (masks at the image's size)."""
     out = image.astype(float)
     for k, mask in enumerate(masks):
-        if mask.shape != image.shape[:2]:
-            mask = upsample_mask(mask, image.shape[0] // mask.shape[0])
-        colour = np.array([(k * 97) % 255, (k * 57 + 80) % 255, (k * 151 + 40) % 255], dtype=float)
-        out[mask] = (1 - alpha) * out[mask] + alpha * colour
+        out[mask] = (1 - alpha) * out[mask] + alpha * instance_colours(k)
     return out.astype(np.uint8)
 
 

@@ -101,9 +101,9 @@ class LearnedSegmenter(Segmenter):
     def input_size(self) -> tuple[int, int]:
         return self.model.config.input_height, self.model.config.input_width
 
-    def instances(self, rgb: np.ndarray) -> Instances:
-        """Detections in an (H, W, 3) uint8 image whose size is a whole multiple of the network's input;
-        masks and boxes at the image's own resolution."""
+    def outputs(self, rgb: np.ndarray) -> dict[str, torch.Tensor]:
+        """The network's raw outputs for an (H, W, 3) uint8 image whose size is a whole multiple of
+        its input (block-averaged down to it)."""
         h, w = self.input_size
         factor = rgb.shape[1] // w
         if factor < 1 or rgb.shape[0] != h * factor or rgb.shape[1] != w * factor:
@@ -111,9 +111,11 @@ class LearnedSegmenter(Segmenter):
                 f"image {rgb.shape[1]}x{rgb.shape[0]} is not a whole multiple of the segmenter's input {w}x{h}"
             )
         small = downsample_rgb(rgb, factor)
-        images = np.ascontiguousarray(small.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
-        outputs = self._run(images)
-        return detect(outputs, self.model.anchors, rgb.shape[:2], self.postprocess)[0]
+        return self._run(np.ascontiguousarray(small.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0)
+
+    def instances(self, rgb: np.ndarray) -> Instances:
+        """Detections in an image as `outputs` takes it; masks and boxes at the image's own resolution."""
+        return detect(self.outputs(rgb), self.model.anchors, rgb.shape[:2], self.postprocess)[0]
 
     def detect(self, frame: Frame) -> list[Detection]:
         started = time.perf_counter()
