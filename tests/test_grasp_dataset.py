@@ -88,6 +88,22 @@ def test_scene_collision_labels_on_a_table(box_labels):
     assert not collision[0][labels.score[0] > 0].all() and collision[2][labels.score[2] > 0].any()
 
 
+def test_box_surface_cropped_keeps_exactly_the_points_near():
+    """Sampling only near a point gives the full sampling's points within the radius, in order, for a
+    turned box and a point off its centre; a point beyond the radius of every face gives nothing."""
+    centre, half = (0.1, -0.05, 0.3), (0.8, 0.02, 0.6)
+    full, full_n = _box_surface(centre, half, R, T, 0.01)
+    for point, radius in (((0.3, 0.1, 0.5), 0.15), ((-0.5, 0.0, 0.2), 0.3)):
+        world = R @ np.asarray(point) + T
+        keep = np.linalg.norm(full - world, axis=1) <= radius
+        near, near_n = _box_surface(centre, half, R, T, 0.01, (world, radius))
+        near_keep = np.linalg.norm(near - world, axis=1) <= radius
+        assert keep.sum() > 0 and len(near) < len(full)
+        assert np.array_equal(near[near_keep], full[keep]) and np.array_equal(near_n[near_keep], full_n[keep])
+    empty, _ = _box_surface(centre, half, R, T, 0.01, (R @ np.array([5.0, 5.0, 5.0]) + T, 0.2))
+    assert empty.shape == (0, 3)
+
+
 TINY = LabelSettings(views=12, angles=2, depths=(0.02,), min_points=4, max_points=4)
 
 

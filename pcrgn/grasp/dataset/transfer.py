@@ -110,22 +110,35 @@ def placed_grasps(
     )
 
 
-def _box_surface(centre, half, rotation: np.ndarray, origin, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points and outward normals on the faces of a box (centre, half sizes in a frame at (rotation, origin))."""
+def _box_surface(
+    centre, half, rotation: np.ndarray, origin, spacing: float, near: tuple[np.ndarray, float] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points and outward normals on the faces of a box (centre, half sizes in a frame at (rotation, origin)).
+
+    `near` = (world point, radius) keeps only the grid points within the radius's cube around the
+    point: the same points a full sampling cropped to that ball keeps, without sampling whole walls.
+    """
     points, normals = [], []
-    half = np.asarray(half, dtype=float)
+    centre, half = np.asarray(centre, dtype=float), np.asarray(half, dtype=float)
+    local = None if near is None else rotation.T @ (np.asarray(near[0], dtype=float) - origin) - centre
     for axis in range(3):
         others = [k for k in range(3) if k != axis]
-        u = np.linspace(-half[others[0]], half[others[0]], max(2, int(2 * half[others[0]] / spacing) + 1))
-        v = np.linspace(-half[others[1]], half[others[1]], max(2, int(2 * half[others[1]] / spacing) + 1))
+        u, v = (np.linspace(-half[k], half[k], max(2, int(2 * half[k] / spacing) + 1)) for k in others)
+        if local is not None:
+            u = u[np.abs(u - local[others[0]]) <= near[1]]
+            v = v[np.abs(v - local[others[1]]) <= near[1]]
         uu, vv = (a.ravel() for a in np.meshgrid(u, v, indexing="ij"))
         for sign in (-1.0, 1.0):
+            if local is not None and (len(uu) == 0 or abs(sign * half[axis] - local[axis]) > near[1]):
+                continue
             face = np.zeros((len(uu), 3))
             face[:, others[0]], face[:, others[1]], face[:, axis] = uu, vv, sign * half[axis]
             normal = np.zeros(3)
             normal[axis] = sign
             points.append(face + centre)
             normals.append(np.tile(normal, (len(face), 1)))
+    if not points:
+        return np.zeros((0, 3)), np.zeros((0, 3))
     points, normals = np.concatenate(points), np.concatenate(normals)
     return points @ rotation.T + origin, normals @ rotation.T
 
@@ -153,7 +166,7 @@ def scene_model(world, target: int, spacing: float = SCENE_SPACING) -> ObjectMod
             world_centre = rotation @ np.asarray(box.center) + origin
             if np.linalg.norm(world_centre - centre) > radius + np.linalg.norm(box.half_size):
                 continue
-            p, n = _box_surface(box.center, box.half_size, rotation, origin, spacing)
+            p, n = _box_surface(box.center, box.half_size, rotation, origin, spacing, (centre, radius))
             points.append(p)
             normals.append(n)
     for wall in house.walls:
@@ -161,7 +174,7 @@ def scene_model(world, target: int, spacing: float = SCENE_SPACING) -> ObjectMod
         half = np.array([wall.size[0] / 2, wall.size[1] / 2, WALL_HEIGHT / 2])
         if np.linalg.norm(wall_centre - centre) > radius + np.linalg.norm(half):
             continue
-        p, n = _box_surface(wall_centre, half, np.eye(3), np.zeros(3), spacing)
+        p, n = _box_surface(wall_centre, half, np.eye(3), np.zeros(3), spacing, (centre, radius))
         points.append(p)
         normals.append(n)
     if not points:
