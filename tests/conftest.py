@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from pcrgn.geometry.camera import Intrinsics
+from pcrgn.grasp.dataset.collect import CollectConfig, collect, labels_dir
+from pcrgn.grasp.labels.driver import PROTOTYPES_FILE
+from pcrgn.grasp.labels.grid import LabelSettings
+from pcrgn.grasp.labels.sharing import choose_prototypes, instances_of, save_prototypes
 from pcrgn.sim.world import World, WorldConfig
 
 SMALL_CAMERA = Intrinsics.default(320, 240)
+TINY_LABELS = LabelSettings(views=12, angles=2, depths=(0.02,), min_points=4, max_points=4)
+"""A grid small enough to label in seconds: 12 views, 2 angles, 1 depth, 4 label points."""
 
 
 @pytest.fixture(scope="session")
@@ -16,3 +24,15 @@ def world() -> World:
     world = World(WorldConfig(head_camera=SMALL_CAMERA, hand_camera=SMALL_CAMERA))
     world.reset(0, 0, allow_segmentation=True)
     return world
+
+
+@pytest.fixture(scope="session")
+def tiny_grasp_data(tmp_path_factory):
+    """A grasp dataset of two pieces of house 0's first object (a mug) on the tiny grid:
+    (folder, collect config, collect stats, collect seconds)."""
+    out = tmp_path_factory.mktemp("grasp_data")
+    save_prototypes(labels_dir(out) / PROTOTYPES_FILE, choose_prototypes(instances_of([0]), 10), {"scene_seeds": [0]})
+    config = CollectConfig(pieces_per_object=2, objects_per_scene=1, camera=(160, 120), settings=TINY_LABELS)
+    start = time.perf_counter()
+    stats = collect([0], out, config)
+    return out, config, stats, time.perf_counter() - start

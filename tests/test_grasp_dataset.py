@@ -14,12 +14,12 @@ from pcrgn.agents import pcrgn_agent
 from pcrgn.cli import app
 from pcrgn.geometry.grasp_quality import ObjectModelPoints
 from pcrgn.grasp.dataset import capture, layout
-from pcrgn.grasp.dataset.collect import CollectConfig, collect, labels_dir
+from pcrgn.grasp.dataset.collect import CollectConfig, collect
 from pcrgn.grasp.dataset.transfer import LabelledModel, _box_surface, placed_grasps, scene_collision, transfer
-from pcrgn.grasp.labels.driver import PROTOTYPES_FILE
-from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings
+from pcrgn.grasp.labels.grid import GraspGrid
 from pcrgn.grasp.labels.score import label_object
-from pcrgn.grasp.labels.sharing import Assignment, choose_prototypes, instances_of, save_prototypes
+from pcrgn.grasp.labels.sharing import Assignment
+from tests.conftest import TINY_LABELS
 from tests.test_grasp_labels import SMALL_BOX, box_model, nearest
 
 R = Rotation.from_euler("xyz", [0.2, -0.4, 1.3]).as_matrix()
@@ -104,21 +104,8 @@ def test_box_surface_cropped_keeps_exactly_the_points_near():
     assert empty.shape == (0, 3)
 
 
-TINY = LabelSettings(views=12, angles=2, depths=(0.02,), min_points=4, max_points=4)
-
-
-@pytest.fixture(scope="module")
-def collected(tmp_path_factory):
-    out = tmp_path_factory.mktemp("grasp_data")
-    save_prototypes(labels_dir(out) / PROTOTYPES_FILE, choose_prototypes(instances_of([0]), 10), {"scene_seeds": [0]})
-    config = CollectConfig(pieces_per_object=2, objects_per_scene=1, camera=(160, 120), settings=TINY)
-    start = time.perf_counter()
-    stats = collect([0], out, config)
-    return out, config, stats, time.perf_counter() - start
-
-
-def test_tiny_collection_writes_labelled_pieces(collected):
-    out, _, stats, _ = collected
+def test_tiny_collection_writes_labelled_pieces(tiny_grasp_data):
+    out, _, stats, _ = tiny_grasp_data
     pieces = layout.list_pieces(out)
     assert stats["pieces"] == len(pieces) == 2 and stats["pieces_per_category"] == {"mug": 2}
     piece = layout.load_piece(pieces[0])
@@ -145,19 +132,19 @@ def test_tiny_collection_writes_labelled_pieces(collected):
     assert (piece.meta["base"], piece.meta["hand_turn_offset"]) != (other["base"], other["hand_turn_offset"])
 
 
-def test_collection_resumes_and_refuses_other_settings(collected):
-    out, config, _, _ = collected
+def test_collection_resumes_and_refuses_other_settings(tiny_grasp_data):
+    out, config, _, _ = tiny_grasp_data
     again = collect([0], out, config)
     assert again["run"]["scenes"][0]["pieces"] == 0 and again["run"]["scenes"][0]["skipped"] == 2
     other = CollectConfig(
-        pieces_per_object=2, objects_per_scene=1, camera=(160, 120), settings=TINY, target_voxel=0.004
+        pieces_per_object=2, objects_per_scene=1, camera=(160, 120), settings=TINY_LABELS, target_voxel=0.004
     )
     with pytest.raises(ValueError, match="use another --out"):
         collect([0], out, other)
 
 
-def test_cli_show_and_collect_arguments(collected, tmp_path):
-    out, *_ = collected
+def test_cli_show_and_collect_arguments(tiny_grasp_data, tmp_path):
+    out, *_ = tiny_grasp_data
     runner = CliRunner()
     png = tmp_path / "piece.png"
     result = runner.invoke(app, ["grasp", "show", str(out), "--out", str(png), "--grasps", "5"])

@@ -53,6 +53,19 @@ def observed_surface(request: GraspRequest) -> ObjectModelPoints:
     return ObjectModelPoints(points[oriented], normals[oriented])
 
 
+def feasible(grasps: GraspSet, request: GraspRequest, max_up: float = 0.2, support_margin: float = 0.0) -> np.ndarray:
+    """Indices of the grasps that pass the paper's filters (4.3.2): not bottom-up (approach z
+    component at most `max_up`), clear of the support plane by `support_margin`, and clear of the
+    observed scene (the multi-view fused points that are not the target) by the collision detector."""
+    keep = np.flatnonzero(grasps.rotations[:, 2, 0] <= max_up)
+    if request.support_height is not None and len(keep):
+        keep = keep[clear_of_plane(grasps[keep], request.support_height, support_margin)]
+    if len(request.scene) and len(keep):
+        scene = ObjectModelPoints(request.scene, np.tile([0.0, 0.0, 1.0], (len(request.scene), 1)))
+        keep = keep[collision_free(grasps[keep], scene)]
+    return keep
+
+
 class GraspDetector(ABC):
     """Ranks grasps for one target."""
 
@@ -79,14 +92,7 @@ class AntipodalDetector(GraspDetector):
         surface = observed_surface(request)
         points, normals = surface.points, surface.normals
         candidates = antipodal_grasps(points, normals, self.seeds, rng)
-        keep = candidates.rotations[:, 2, 0] <= self.max_up
-        candidates = candidates[np.flatnonzero(keep)]
-        if request.support_height is not None and len(candidates):
-            clear = clear_of_plane(candidates, request.support_height, self.support_margin)
-            candidates = candidates[np.flatnonzero(clear)]
-        if len(request.scene) and len(candidates):
-            scene = ObjectModelPoints(request.scene, np.tile([0.0, 0.0, 1.0], (len(request.scene), 1)))
-            candidates = candidates[np.flatnonzero(collision_free(candidates, scene))]
+        candidates = candidates[feasible(candidates, request, self.max_up, self.support_margin)]
         if len(candidates) == 0:
             return candidates, np.zeros(0)
         scores = grasp_scores(candidates, surface).score

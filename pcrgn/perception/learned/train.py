@@ -1,6 +1,6 @@
 """Training of the segmenter: resumable, validated, logged (`pcrgn seg train`).
 
-A run folder holds `config.json`, `log.txt`, `checkpoint.pt` (everything needed to resume,
+A run folder (`pcrgn.training.Run`) holds `config.json`, `log.txt`, `checkpoint.pt` (everything needed to resume,
 written atomically every `checkpoint_every` steps), `best.pt` (the weights with the best
 validation mask AP so far), `history.json` and `curves.png`. The batch of step s is drawn from
 `np.random.default_rng([seed, s])`, so a resumed run sees exactly the batches it would have.
@@ -9,8 +9,6 @@ validation mask AP so far), `history.json` and `curves.png`. The batch of step s
 from __future__ import annotations
 
 import json
-import math
-import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -24,6 +22,8 @@ from pcrgn.perception.learned.loss import LossConfig, yolact_loss
 from pcrgn.perception.learned.model import Yolact, YolactConfig
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, PostprocessConfig, detect
 from pcrgn.perception.learned.weights import load_weights, save_weights
+from pcrgn.training import Run, cosine_rate
+from pcrgn.training import plot_curves as curves
 
 LOSS_TERMS = ("classes", "boxes", "masks", "semantic", "total")
 
@@ -61,39 +61,7 @@ class TrainConfig:
 
 
 def learning_rate(config: TrainConfig, step: int) -> float:
-    if step < config.warmup:
-        return config.lr * (step + 1) / config.warmup
-    progress = (step - config.warmup) / max(config.steps - config.warmup, 1)
-    return config.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
-
-
-class Run:
-    """A run folder: its log, atomic checkpoint writes, and the guard against resuming another run."""
-
-    def __init__(self, folder: Path, config: TrainConfig):
-        self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
-        saved = self.folder / "config.json"
-        mine = config.to_dict()
-        if saved.exists():
-            theirs = json.loads(saved.read_text())
-            differ = sorted(k for k in mine if k != "steps" and theirs.get(k) != json.loads(json.dumps(mine[k])))
-            if differ:
-                raise ValueError(
-                    f"{self.folder} holds a run with another config ({', '.join(differ)}); use a new --out"
-                )
-        saved.write_text(json.dumps(mine, indent=2))
-
-    def log(self, line: str) -> None:
-        stamped = f"{time.strftime('%Y-%m-%d %H:%M:%S')} {line}"
-        print(stamped, flush=True)
-        with open(self.folder / "log.txt", "a") as f:
-            f.write(stamped + "\n")
-
-    def save(self, name: str, payload: dict) -> None:
-        tmp = self.folder / f".{name}.tmp"
-        torch.save(payload, tmp)
-        os.replace(tmp, self.folder / name)
+    return cosine_rate(config.lr, config.warmup, config.steps, step)
 
 
 def batch_for(dataset: SegDataset, config: TrainConfig, step: int):
@@ -125,7 +93,7 @@ def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConf
     `init`: a weights file to start a new run from (e.g. the shipped segmenter, to go on training
     in a later session, since checkpoints are not kept in the repository); ignored on resume."""
     torch.set_num_threads(config.threads)
-    run = Run(out, config)
+    run = Run(out, config.to_dict())
     train_set, val_set = SegDataset(data), SegDataset(val_data, limit=config.val_limit)
     torch.manual_seed(config.seed)  # the initial weights
     model = Yolact(config.model)
@@ -209,22 +177,4 @@ def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConf
 
 def plot_curves(history: dict, path: Path) -> None:
     """Loss terms and validation mask AP against the step."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
-    steps = [h["step"] for h in history["loss"]]
-    for k in LOSS_TERMS:
-        left.plot(steps, [h[k] for h in history["loss"]], label=k, linewidth=2.0 if k == "total" else 1.0)
-    left.set(xlabel="step", ylabel="loss", yscale="log", title="training loss")
-    left.legend()
-    val_steps = [h["step"] for h in history["val"]]
-    right.plot(val_steps, [h["ap"] for h in history["val"]], "o-", label="mask AP")
-    right.plot(val_steps, [h["ap50"] for h in history["val"]], "s-", label="mask AP50")
-    right.set(xlabel="step", ylabel="COCO AP (object categories)", ylim=(0, 1), title="validation")
-    right.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    curves(history, path, LOSS_TERMS, {"ap": "mask AP", "ap50": "mask AP50"}, "COCO AP (object categories)", (0, 1))
