@@ -10,9 +10,9 @@ import torch
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import rotation_z
 from pcrgn.grasp.detector import GraspRequest
-from pcrgn.grasp.labels.grid import GraspGrid
+from pcrgn.grasp.labels.grid import GraspGrid, farthest_points
 from pcrgn.grasp.learned import decode as decoding
-from pcrgn.grasp.learned.data import GraspPieces, ObjectGrid, PieceCloud, collate, prototype_views
+from pcrgn.grasp.learned.data import GraspPieces, ObjectGrid, PieceCloud, collate, fps, input_points, prototype_views
 from pcrgn.grasp.learned.loss import grasp_loss
 from pcrgn.grasp.learned.model import GraspNetConfig, GraspNetwork
 from pcrgn.grasp.learned.runtime import LearnedGraspDetector
@@ -28,6 +28,12 @@ TINY_GRID = GraspGrid(TINY_LABELS)
 TINY_NET = GraspNetConfig(
     points=256, widths=(8, 16), feature=16, seeds=8, views=12, angles=2, depths=(0.02,), cylinder_points=8
 )
+
+
+def test_fast_fps_picks_what_the_labeller_fps_picks():
+    points = np.random.default_rng(4).normal(size=(700, 3))
+    assert np.array_equal(fps(points, 200), farthest_points(points, 200))
+    assert len(fps(points[:5], 10)) == 5 and len(input_points(points[:5], 10)) == 10
 
 
 def test_prototype_views_follow_the_pose_and_scale():

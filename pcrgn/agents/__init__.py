@@ -19,27 +19,29 @@ def _baseline() -> Agent:
     return BaselineAgent()
 
 
-def _pcrgn(segmenter: str | None = None) -> Agent:
+def _pcrgn(segmenter: str | None = None, detector: str | None = None) -> Agent:
     from pcrgn.agents.pcrgn_agent import PcrgnAgent
 
-    return PcrgnAgent(segmenter=segmenter)
+    return PcrgnAgent(segmenter=segmenter, detector=detector)
 
 
 AGENTS: dict[str, Callable[..., Agent]] = {"oracle": _oracle, "baseline": _baseline, "pcrgn": _pcrgn}
 SEGMENTER_AGENTS = frozenset({"pcrgn"})
 """The agents whose segmenter can be chosen by name (`--segmenter`)."""
+DETECTOR_AGENTS = frozenset({"pcrgn"})
+"""The agents whose grasp detector can be chosen by name (`--detector`)."""
 
 
-def make_agent(name: str, segmenter: str | None = None) -> Agent:
-    """A fresh agent by its registered name; `segmenter` picks its segmenter where it has a choice."""
+def make_agent(name: str, segmenter: str | None = None, detector: str | None = None) -> Agent:
+    """A fresh agent by its registered name; `segmenter` and `detector` pick its modules where it has a choice."""
     try:
         factory = AGENTS[name]
     except KeyError:
         raise ValueError(f"unknown agent {name!r}; known: {', '.join(AGENTS)}") from None
-    if segmenter is None:
-        return factory()
-    if name not in SEGMENTER_AGENTS:
-        raise ValueError(
-            f"agent {name!r} has no choice of segmenter; --segmenter applies to: {', '.join(SEGMENTER_AGENTS)}"
-        )
-    return factory(segmenter=segmenter)
+    choices = {"segmenter": (segmenter, SEGMENTER_AGENTS), "detector": (detector, DETECTOR_AGENTS)}
+    options = {option: value for option, (value, _) in choices.items() if value is not None}
+    for option in options:
+        agents = choices[option][1]
+        if name not in agents:
+            raise ValueError(f"agent {name!r} has no choice of {option}; --{option} applies to: {', '.join(agents)}")
+    return factory(**options)

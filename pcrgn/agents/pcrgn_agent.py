@@ -31,6 +31,7 @@ from pcrgn.grasp.detector import (
 )
 from pcrgn.grasp.normals import estimate_normals
 from pcrgn.grasp.physical import physical_tiers
+from pcrgn.grasp.registry import shared_detector
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.object_map import ObservedObject
@@ -74,14 +75,15 @@ class PcrgnAgent(Agent):
     def __init__(
         self,
         segmenter: Segmenter | str | None = None,
-        detector: GraspDetector | None = None,
+        detector: GraspDetector | str | None = None,
         cluster: bool = True,
         seed: int = 0,
     ):
         """`segmenter`: a Segmenter, a registered name, or None for the track's own: ground truth
-        where the track gives masks, the learned segmenter where it does not."""
+        where the track gives masks, the learned segmenter where it does not. `detector`: a
+        GraspDetector, a registered name, or None for the analytic detector."""
         self.segmenter_choice = check_segmenter(segmenter) if isinstance(segmenter, str) else segmenter
-        self.detector = detector or AntipodalDetector()
+        self.detector = shared_detector(detector) if isinstance(detector, str) else detector or AntipodalDetector()
         self.cluster = cluster
         self.seed = seed
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import cache
 
 from pcrgn.grasp.detector import AntipodalDetector, GraspDetector
 
@@ -32,3 +33,10 @@ def check_detector(name: str) -> str:
 def make_detector(name: str) -> GraspDetector:
     """A fresh detector by its registered name."""
     return DETECTORS[check_detector(name)]()
+
+
+@cache
+def shared_detector(name: str) -> GraspDetector:
+    """One detector of each name per process (the learned one loads its network once; detectors keep
+    no state between requests)."""
+    return make_detector(name)

@@ -27,7 +27,7 @@ import torch
 from pcrgn.geometry.transforms import rotation_z
 from pcrgn.grasp.dataset import layout
 from pcrgn.grasp.labels import cache
-from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings, farthest_points
+from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings
 from pcrgn.grasp.labels.score import min_max
 from pcrgn.grasp.learned.model import SCORE_SCALE, WIDTH_SCALE, GraspNetConfig
 from pcrgn.sim.splits import split_seeds
@@ -39,15 +39,37 @@ TOP_VIEWS = 5
 LABEL_KINDS = ("quality", "plain")
 
 
+POOL = 2
+"""FPS picks the network's N points from a random subset of POOL x N (bounding its cost)."""
+
+
+def fps(points: np.ndarray, count: int) -> np.ndarray:
+    """Indices of `count` points by farthest-point sampling from the point nearest the centroid
+    (`labels.grid.farthest_points`' order, in float32 and in place: about 3 times faster)."""
+    p = np.ascontiguousarray(points, dtype=np.float32)
+    count = min(count, len(p))
+    chosen = np.empty(count, dtype=np.int64)
+    q = p - p.mean(axis=0)
+    chosen[0] = int(np.argmin(np.einsum("ij,ij->i", q, q)))
+    q = p - p[chosen[0]]
+    distance = np.einsum("ij,ij->i", q, q)
+    for k in range(1, count):
+        chosen[k] = i = int(distance.argmax())
+        np.subtract(p, p[i], out=q)
+        np.minimum(distance, np.einsum("ij,ij->i", q, q), out=distance)
+    return chosen
+
+
 def input_points(points: np.ndarray, count: int, rng: np.random.Generator | None = None) -> np.ndarray:
-    """Indices of `count` points of a cloud for the network: FPS (from a random subset of 4 x count
-    when the cloud is larger, to bound the cost), repeated at random when the cloud is smaller."""
+    """Indices of `count` points of a cloud for the network: FPS (from a random POOL x count subset
+    when the cloud is larger), repeated at random when the cloud is smaller."""
+    rng = rng or np.random.default_rng(0)
     pool = np.arange(len(points))
-    if len(pool) > 4 * count:
-        pool = (rng or np.random.default_rng(0)).choice(pool, 4 * count, replace=False)
-    chosen = pool[farthest_points(points[pool], count)]
+    if len(pool) > POOL * count:
+        pool = rng.choice(pool, POOL * count, replace=False)
+    chosen = pool[fps(points[pool], count)]
     if len(chosen) < count:
-        chosen = np.concatenate([chosen, (rng or np.random.default_rng(0)).choice(chosen, count - len(chosen))])
+        chosen = np.concatenate([chosen, rng.choice(chosen, count - len(chosen))])
     return chosen
 
 
@@ -164,7 +186,7 @@ class GraspPieces:
         candidates = np.flatnonzero((index >= 0) & (graspness >= SEED_GRASPNESS))
         if len(candidates) == 0:
             candidates = np.flatnonzero(index >= 0) if (index >= 0).any() else np.arange(len(index))
-        seeds = candidates[farthest_points(cloud.points[candidates], config.seeds)]
+        seeds = candidates[fps(cloud.points[candidates], config.seeds)]
         if len(seeds) < config.seeds:
             seeds = np.concatenate([seeds, rng.choice(seeds, config.seeds - len(seeds))])
         labelled = index[seeds] >= 0

@@ -3,7 +3,7 @@
 At inference the seeds are FPS among the points whose predicted graspness is at least
 SEED_GRASPNESS (all points when too few pass), each seed takes its best-scored template view, the
 crop head is read in that view's frame, and every (angle, depth) becomes a grasp at the seed with
-the predicted score (x 50) and width (x 0.1 m, clipped to the opening). `label_scores` looks a
+the predicted score (x 50) and width (x 0.1 m, clipped to 1-10 cm). `label_scores` looks a
 decoded grasp up in the labels, so validation measures what the grasps would score.
 """
 
@@ -15,12 +15,12 @@ import numpy as np
 import torch
 
 from pcrgn.geometry.grasps import GraspSet
-from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings, farthest_points
-from pcrgn.grasp.learned.data import SEED_GRASPNESS, PieceCloud
+from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings
+from pcrgn.grasp.learned.data import SEED_GRASPNESS, PieceCloud, fps
 from pcrgn.grasp.learned.model import SCORE_SCALE, WIDTH_SCALE, GraspNetwork
 
-MAX_WIDTH = 0.1
-"""m: the gripper's opening; predicted widths are clipped to it."""
+MIN_WIDTH, MAX_WIDTH = 0.01, 0.1
+"""m: predicted widths are clipped to the labels' least (the 1 cm margin) and the gripper's opening."""
 
 
 @dataclass(frozen=True)
@@ -49,7 +49,7 @@ def pick_seeds(points: np.ndarray, graspness: np.ndarray, count: int) -> np.ndar
     candidates = np.flatnonzero(graspness >= SEED_GRASPNESS)
     if len(candidates) < count:
         candidates = np.argsort(-graspness, kind="stable")[:count]
-    return candidates[farthest_points(points[candidates], count)]
+    return candidates[fps(points[candidates], count)]
 
 
 @torch.no_grad()
@@ -73,7 +73,7 @@ def decode(network: GraspNetwork, points: np.ndarray, grid: GraspGrid | None = N
     grasps = GraspSet.from_poses(
         grid.rotations[view[row], angle],
         points[seeds[row]],
-        np.clip(widths[row, angle, depth] * WIDTH_SCALE, 0.0, MAX_WIDTH),
+        np.clip(widths[row, angle, depth] * WIDTH_SCALE, MIN_WIDTH, MAX_WIDTH),
         grid.depths[depth],
         heights=grid.settings.height,
     )
