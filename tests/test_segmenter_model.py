@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 import torch
@@ -13,7 +11,7 @@ from pcrgn.perception.learned.categories import SEG_CATEGORIES, category_id
 from pcrgn.perception.learned.data import make_target
 from pcrgn.perception.learned.image import downsample_labels, downsample_rgb
 from pcrgn.perception.learned.model import Yolact, YolactConfig
-from pcrgn.perception.learned.postprocess import PostprocessConfig, assemble_masks, box_crop, detect
+from pcrgn.perception.learned.postprocess import PostprocessConfig, binary_masks, box_crop, detect
 
 SMALL = YolactConfig(width=8, fpn_channels=16, num_prototypes=4)
 
@@ -83,20 +81,45 @@ def test_fast_nms_suppresses_by_a_box_that_is_itself_suppressed() -> None:
     assert index.tolist() == [0]
 
 
+def dense_masks(prototypes, coefficients, boxes, size) -> torch.Tensor:
+    """YOLACT's mask assembly written out whole: sigmoid of the combination, upsampled, cropped."""
+    logits = torch.einsum("khw,nk->nhw", prototypes, coefficients)
+    logits = torch.nn.functional.interpolate(logits[None], size=tuple(size), mode="bilinear", align_corners=False)[0]
+    return torch.sigmoid(logits) * box_crop(boxes, size)
+
+
 def test_masks_are_the_sigmoid_of_the_prototype_combination_cropped_to_the_box() -> None:
     prototypes = torch.zeros(2, 4, 4)
     prototypes[0, :, :2] = 1.0  # left half
     prototypes[1, :2, :] = 1.0  # top half
-    coefficients = torch.tensor([[10.0, 0.0], [5.0, 5.0]])
+    coefficients = torch.tensor([[10.0, -1.0], [5.0, 5.0]])
     boxes = torch.tensor([[0.0, 0.0, 1.0, 1.0], [0.0, 0.0, 0.5, 1.0]])
-    masks = assemble_masks(prototypes, coefficients, boxes, (4, 4))
-    # instance 0: sigmoid(10) on the left half, sigmoid(0) = 0.5 on the right
-    assert torch.allclose(masks[0, :, :2], torch.full((4, 2), 1 / (1 + math.exp(-10))))
-    assert torch.allclose(masks[0, :, 2:], torch.full((4, 2), 0.5))
-    # instance 1: top-left sigmoid(10), bottom-left sigmoid(5), right half cropped away
-    assert torch.allclose(masks[1, 0, 0], torch.tensor(1 / (1 + math.exp(-10))))
-    assert torch.allclose(masks[1, 3, 0], torch.tensor(1 / (1 + math.exp(-5))))
-    assert torch.all(masks[1, :, 2:] == 0)
+    masks = binary_masks(prototypes, coefficients, boxes, (4, 4))
+    # instance 0: logit 9 on the top left, 10 bottom left, -1 top right, 0 bottom right (not above 0.5)
+    assert masks[0].tolist() == [[True, True, False, False]] * 2 + [[True, True, False, False]] * 2
+    # instance 1: the left half (logits 10 and 5), the right half cropped away
+    assert masks[1].tolist() == [[True, True, False, False]] * 4
+
+
+def test_windowed_masks_equal_the_whole_frame_assembly() -> None:
+    """On random prototypes, boxes at the borders and inside, and an empty box, upsampled 8x to a
+    non-square frame: the same pixels as the dense reference above 0.5."""
+    generator = torch.Generator().manual_seed(0)
+    prototypes = torch.randn(16, 30, 40, generator=generator)
+    coefficients = torch.randn(5, 16, generator=generator)
+    boxes = torch.tensor(
+        [
+            [0.0, 0.0, 1.0, 1.0],
+            [0.1, 0.2, 0.35, 0.9],
+            [0.6, 0.0, 1.0, 0.31],
+            [0.5, 0.5, 0.5004, 0.5004],
+            [0.2, 0.7, 0.9, 1.0],
+        ]
+    )
+    fast = binary_masks(prototypes, coefficients, boxes, (240, 320))
+    reference = (dense_masks(prototypes, coefficients, boxes, (240, 320)) > 0.5).numpy()
+    assert fast.shape == reference.shape and fast[0].any() and not fast[3].any()
+    assert np.mean(fast != reference) < 1e-5  # at most float rounding right at the threshold
 
 
 def test_box_crop_tests_pixel_centres() -> None:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from pcrgn.perception.learned.boxes import decode, fast_nms
 
@@ -54,14 +54,44 @@ class Instances:
         return len(self.scores)
 
 
-def assemble_masks(prototypes: torch.Tensor, coefficients: torch.Tensor, boxes: torch.Tensor, size) -> torch.Tensor:
-    """(N, H, W) mask probabilities: sigmoid(prototypes . coefficients), upsampled to `size`
-    (H, W) and cropped to each box (normalised corners); zero outside the box.
+def interpolation_matrix(size_out: int, size_in: int) -> torch.Tensor:
+    """(size_out, size_in) weights of 1-D linear resizing as torch's bilinear interpolate does it
+    (align_corners=False, edges clamped): bilinear resizing is this along rows, then along columns."""
+    source = ((torch.arange(size_out, dtype=torch.float64) + 0.5) * (size_in / size_out) - 0.5).clamp(min=0.0)
+    low = source.floor().long().clamp(max=size_in - 1)
+    high = (low + 1).clamp(max=size_in - 1)
+    weight = (source - low).to(torch.float32)
+    matrix = torch.zeros(size_out, size_in)
+    rows = torch.arange(size_out)
+    matrix.index_put_((rows, low), 1.0 - weight, accumulate=True)
+    matrix.index_put_((rows, high), weight, accumulate=True)
+    return matrix
+
+
+def box_window(box: torch.Tensor, size) -> tuple[int, int, int, int]:
+    """Pixel rows y0:y1 and columns x0:x1 whose centres lie in a normalised corner box (as `box_crop`)."""
+    h, w = size
+    x0, y0 = math.ceil(float(box[0]) * w - 0.5), math.ceil(float(box[1]) * h - 0.5)
+    x1, y1 = math.floor(float(box[2]) * w - 0.5) + 1, math.floor(float(box[3]) * h - 0.5) + 1
+    return max(y0, 0), min(y1, h), max(x0, 0), min(x1, w)
+
+
+def binary_masks(prototypes: torch.Tensor, coefficients: torch.Tensor, boxes: torch.Tensor, size) -> np.ndarray:
+    """(N, H, W) bool instance masks: sigmoid(prototypes . coefficients), bilinearly upsampled to
+    `size` (H, W), above 0.5 inside each box (normalised corners, pixel centres tested) and False
+    outside it. Only each box's window is upsampled (the logit above 0, with the separable
+    interpolation matrices), so the cost follows the boxes' area rather than N frames.
 
     `prototypes` (k, h, w), `coefficients` (N, k)."""
+    h, w = size
     logits = torch.einsum("khw,nk->nhw", prototypes, coefficients)
-    logits = F.interpolate(logits[None], size=tuple(size), mode="bilinear", align_corners=False)[0]
-    return torch.sigmoid(logits) * box_crop(boxes, size)
+    rows, columns = interpolation_matrix(h, prototypes.shape[1]), interpolation_matrix(w, prototypes.shape[2])
+    masks = np.zeros((len(coefficients), h, w), dtype=bool)
+    for n, box in enumerate(boxes):
+        y0, y1, x0, x1 = box_window(box, size)
+        if y1 > y0 and x1 > x0:
+            masks[n, y0:y1, x0:x1] = (rows[y0:y1] @ logits[n] @ columns[x0:x1].T > 0).numpy()
+    return masks
 
 
 def box_crop(boxes: torch.Tensor, size) -> torch.Tensor:
@@ -91,7 +121,7 @@ def detect(
         index, classes, kept = fast_nms(boxes, scores[candidates].T, config.nms_iou, config.top_k)
         good = kept >= config.score_threshold
         index, classes, kept = (x[good][: config.max_detections] for x in (index, classes, kept))
-        masks = assemble_masks(
+        masks = binary_masks(
             outputs["prototypes"][b], outputs["coefficients"][b, candidates[index]], boxes[index], size
         )
         results.append(
@@ -99,7 +129,7 @@ def detect(
                 boxes=(boxes[index] * scale).numpy(),
                 classes=classes.numpy(),
                 scores=kept.numpy(),
-                masks=(masks > 0.5).numpy(),
+                masks=masks,
             )
         )
     return results
