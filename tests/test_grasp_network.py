@@ -197,3 +197,27 @@ def test_weights_are_checked_and_the_detector_answers_through_the_interface(tmp_
     assert set(DETECTORS) >= {"analytic", "learned", "learned+rerank"}
     with pytest.raises(ValueError, match="unknown grasp detector"):
         make_detector("nope")
+
+
+def test_detectors_side_by_side_are_scored_as_episodes_score_them(tiny_grasp_data, tmp_path):
+    """The report scores each submission on the instance's true model, as `submit_grasps` does:
+    re-scoring the analytic detector's submission by hand gives the reported score."""
+    from pcrgn.geometry.grasp_quality import mean_grasp_score
+    from pcrgn.grasp.dataset import layout
+    from pcrgn.grasp.detector import AntipodalDetector, choose_submission
+    from pcrgn.grasp.learned.report import evaluate_detectors, piece_requests, true_model
+
+    data, *_ = tiny_grasp_data
+    result = evaluate_detectors(data, {"analytic": AntipodalDetector()}, [0], limit=1)
+    row = result["rows"][0]
+    assert result["pieces"] == 1 and set(result["summary"]) == {"analytic/hand", "analytic/head"}
+    piece = layout.load_piece(data / row["piece"])
+    request = piece_requests(piece)["hand"]
+    grasps, scores = AntipodalDetector().detect(request, np.random.default_rng([0]))
+    expected = mean_grasp_score(choose_submission(grasps, scores), true_model(piece))[0] if len(grasps) else 0.0
+    assert row["analytic/hand"]["score"] == pytest.approx(expected)
+    assert (
+        0 <= row["analytic/head"]["score"] <= 50 and result["summary"]["analytic/hand"]["time_ratio_to_analytic"] == 1
+    )
+    with pytest.raises(ValueError, match="no finished pieces"):
+        evaluate_detectors(data, {"analytic": AntipodalDetector()}, [99], limit=1)

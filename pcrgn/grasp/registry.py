@@ -4,24 +4,30 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import cache
+from pathlib import Path
 
 from pcrgn.grasp.detector import AntipodalDetector, GraspDetector
 
 
-def _learned(rerank: bool = False) -> Callable[[], GraspDetector]:
-    def make() -> GraspDetector:
+def _analytic(weights: Path | None = None) -> GraspDetector:
+    return AntipodalDetector()
+
+
+def _learned(rerank: bool) -> Callable[[Path | None], GraspDetector]:
+    def make(weights: Path | None = None) -> GraspDetector:
         from pcrgn.grasp.learned.runtime import LearnedGraspDetector
 
-        return LearnedGraspDetector(rerank=rerank)
+        return LearnedGraspDetector(weights, rerank=rerank)
 
     return make
 
 
-DETECTORS: dict[str, Callable[[], GraspDetector]] = {
-    "analytic": AntipodalDetector,
-    "learned": _learned(),
+DETECTORS: dict[str, Callable[[Path | None], GraspDetector]] = {
+    "analytic": _analytic,
+    "learned": _learned(rerank=False),
     "learned+rerank": _learned(rerank=True),
 }
+"""Each takes the weights file of the learned ones (None: the shipped weights; the analytic detector has none)."""
 
 
 def check_detector(name: str) -> str:
@@ -30,9 +36,9 @@ def check_detector(name: str) -> str:
     return name
 
 
-def make_detector(name: str) -> GraspDetector:
+def make_detector(name: str, weights: Path | None = None) -> GraspDetector:
     """A fresh detector by its registered name."""
-    return DETECTORS[check_detector(name)]()
+    return DETECTORS[check_detector(name)](weights)
 
 
 @cache

@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from pcrgn.geometry.grasp_quality import grasp_scores
 from pcrgn.geometry.grasps import GraspSet
@@ -36,8 +37,12 @@ class LearnedGraspDetector(GraspDetector):
         per_seed: int = 4,
         max_up: float = 0.2,
         support_margin: float = 0.0,
+        threads: int = 1,
     ):
+        """`threads`: torch CPU threads while detecting (1: two threads on a loaded 2-core machine
+        thrash in the sparse convolutions' scatter-adds, measured 1-8 s a call against 0.15 s)."""
         self.network, self.info = load_weights(weights)
+        self.threads = threads
         self.grid = network_grid(self.network)
         self.rerank, self.rerank_top, self.per_seed = rerank, rerank_top, per_seed
         self.max_up, self.support_margin = max_up, support_margin
@@ -47,7 +52,12 @@ class LearnedGraspDetector(GraspDetector):
             return GraspSet(np.zeros((0, 17))), np.zeros(0)
         points = request.target[input_points(request.target, self.network.config.points, rng)]
         centre = points.mean(axis=0)
-        decoded = decode(self.network, points - centre, self.grid, self.per_seed)
+        threads = torch.get_num_threads()
+        torch.set_num_threads(self.threads)
+        try:
+            decoded = decode(self.network, points - centre, self.grid, self.per_seed)
+        finally:
+            torch.set_num_threads(threads)
         shift = np.eye(4)
         shift[:3, 3] = centre
         grasps = decoded.grasps.transformed(shift)

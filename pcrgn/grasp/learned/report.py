@@ -1,0 +1,101 @@
+"""Grasp detectors side by side on the grasp dataset's pieces (`pcrgn grasp eval`).
+
+Each piece is what PCRGN sees before it grasps: the fused hand views (target and scene points,
+per-view normals) and the head view alone. Every detector gets the same requests, as the agent
+builds them (the support height from the target's lowest points), and its submission
+(`choose_submission`) is scored exactly as an episode scores it under MRGNC rules: the mean of
+`mean_grasp_score` on the instance's true model at its pose. Times are wall seconds per call, all
+detectors in one run after a warm-up call each, so their ratios compare on a shared machine.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pcrgn.geometry.grasp_quality import ObjectModelPoints, mean_grasp_score
+from pcrgn.grasp.dataset import layout
+from pcrgn.grasp.detector import GraspDetector, GraspRequest, choose_submission
+from pcrgn.grasp.labels.driver import object_model
+from pcrgn.grasp.labels.grid import LabelSettings
+
+VIEWS = ("hand", "head")
+
+
+def piece_requests(piece: layout.Piece) -> dict[str, GraspRequest]:
+    """The agent's two requests for a piece: the fused hand views, and the head view alone."""
+    support = float(
+        np.percentile(piece["head_points"][:, 2] if len(piece["head_points"]) else piece["points"][:, 2], 1)
+    )
+    return {
+        "hand": GraspRequest(
+            piece["points"].astype(float),
+            piece["scene_points"].astype(float),
+            support_height=support,
+            normals=piece["normals"].astype(float),
+        ),
+        "head": GraspRequest(piece["head_points"].astype(float), piece["head_scene_points"].astype(float), support),
+    }
+
+
+def true_model(piece: layout.Piece) -> ObjectModelPoints:
+    """The instance's scoring model at its settled pose (what an episode scores grasps on)."""
+    model = object_model(piece.meta["category"], piece.meta["seed"], LabelSettings())
+    pose = piece["object_pose"]
+    return ObjectModelPoints.posed(model.points, model.normals, pose[:3, :3], pose[:3, 3])
+
+
+def evaluate_detectors(
+    data: Path, detectors: dict[str, GraspDetector], scene_seeds: list[int], limit: int = 100, progress=None
+) -> dict:
+    """Per piece of the houses `scene_seeds` (the first `limit`) and detector: the MRGNC grasp score
+    and seconds, for both views; and the summary."""
+    wanted = set(scene_seeds)
+    pieces = [p for p in layout.list_pieces(data) if int(p.parent.name.split("_")[1]) in wanted][:limit]
+    if not pieces:
+        raise ValueError(f"no finished pieces of houses {sorted(wanted)[:5]}... in {data}; run `pcrgn grasp collect`")
+    warm = piece_requests(layout.load_piece(pieces[0]))["hand"]
+    for detector in detectors.values():  # first calls pay one-time costs (allocations, torch's first pass)
+        detector.detect(warm, np.random.default_rng(0))
+    rows = []
+    for i, directory in enumerate(pieces):
+        piece = layout.load_piece(directory)
+        model, requests = true_model(piece), piece_requests(piece)
+        row = {"piece": str(directory.relative_to(data)), "category": piece.meta["category"]}
+        for name, detector in detectors.items():
+            for view in VIEWS:
+                started = time.perf_counter()
+                grasps, scores = detector.detect(requests[view], np.random.default_rng([i]))
+                seconds = time.perf_counter() - started
+                score = mean_grasp_score(choose_submission(grasps, scores), model)[0] if len(grasps) else 0.0
+                row[f"{name}/{view}"] = {"score": float(score), "seconds": seconds, "candidates": len(grasps)}
+        rows.append(row)
+        if progress is not None:
+            progress(i + 1, len(pieces))
+    return {
+        "scene_seeds": sorted(wanted),
+        "pieces": len(rows),
+        "summary": summarise(rows, list(detectors)),
+        "rows": rows,
+    }
+
+
+def summarise(rows: list[dict], names: list[str]) -> dict:
+    """Mean score, share of zero scores and median seconds per detector and view; time ratios to the first."""
+    out = {}
+    for name in names:
+        for view in VIEWS:
+            cells = [r[f"{name}/{view}"] for r in rows]
+            scores = np.array([c["score"] for c in cells])
+            out[f"{name}/{view}"] = {
+                "mean_score": float(scores.mean()),
+                "zero_share": float(np.mean(scores == 0)),
+                "median_seconds": float(np.median([c["seconds"] for c in cells])),
+            }
+    reference = names[0]
+    for key, cell in out.items():
+        base = out[f"{reference}/{key.split('/')[1]}"]["median_seconds"]
+        cell["time_ratio_to_" + reference] = cell["median_seconds"] / base if base > 0 else None
+    return out
