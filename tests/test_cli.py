@@ -1,9 +1,13 @@
-"""End-to-end command-line runs: the README's demo and the scene pictures."""
+"""End-to-end command-line runs: the README's demo, the scene pictures, and every failure path."""
 
 from __future__ import annotations
 
+import pytest
+from PIL import Image
 from typer.testing import CliRunner
 
+from pcrgn.bench import evaluate as evaluate_module
+from pcrgn.bench import results
 from pcrgn.cli import app
 
 
@@ -23,8 +27,171 @@ def test_demo_runs_a_full_episode_and_writes_its_pictures(tmp_path) -> None:
     assert "(FINISHED)" in result.output
     for name in ("map.png", "head_view.png", "hand_view.png", "grasps.png", "episode.gif"):
         assert (tmp_path / name).stat().st_size > 10_000
+    gif = Image.open(tmp_path / "episode.gif")
+    assert gif.info["duration"] == 250 and gif.n_frames > 5  # a quarter second a frame, in milliseconds
 
 
 def test_scene_show_refuses_a_negative_seed(tmp_path) -> None:
     result = CliRunner().invoke(app, ["scene", "show", "--seed", "-1", "--out", str(tmp_path)])
     assert result.exit_code == 2 and "non-negative integer" in result.output
+
+
+# ----- failure paths: one line on stderr, exit code 2, before any work ---------------------------
+
+
+def _fails(args: list[str]) -> str:
+    """Run the command, expect exit code 2 and exactly one line of output; return that line."""
+    result = CliRunner().invoke(app, args)
+    lines = result.output.strip().splitlines()
+    assert result.exit_code == 2 and len(lines) == 1, (result.exit_code, result.output, result.exception)
+    return lines[0]
+
+
+def _record(scene: int, episode: int) -> dict:
+    """A minimal valid episode record."""
+    return {
+        "scene_seed": scene,
+        "episode_seed": episode,
+        "instruction": "Go to the kitchen, pick the mug and place in parlor",
+        "target": {"category": "mug", "room": "kitchen", "index": 0},
+        "goal_room": "parlor",
+        "total": 50.0,
+        "search": 30.0,
+        "grasp": 20.0,
+        "place": 0.0,
+        "state": "FAILED",
+        "failure": "the grasps scored 0",
+        "t_search": 20.0,
+        "t_end": 30.0,
+        "spl": 0.5,
+        "trajectory": [[0.0, 0.0], [1.0, 0.0]],
+    }
+
+
+@pytest.fixture
+def no_episodes(monkeypatch):
+    """Make running an episode a test failure: the checks must come before the first one."""
+
+    def refuse(*args):
+        raise AssertionError("an episode ran before the input was checked")
+
+    monkeypatch.setattr(evaluate_module, "_episode_in_worker", refuse)
+
+
+EVAL = ["eval", "--agent", "oracle", "--clock", "sim", "--seeds", "0"]
+HEADER = {"agent": "oracle", "track": "easy", "rules": "mrgnc", "clock": "sim", "segmentation": True}
+
+
+@pytest.mark.parametrize("workers", ["0", "-2"])
+def test_eval_refuses_fewer_than_one_worker(workers: str, no_episodes, tmp_path) -> None:
+    line = _fails([*EVAL, "--workers", workers, "--out", str(tmp_path / "r.json")])
+    assert line == "Error: Invalid value for '--workers': Input should be greater than or equal to 1"
+
+
+def test_eval_names_a_seed_that_is_not_a_number(no_episodes, tmp_path) -> None:
+    line = _fails(["eval", "--agent", "oracle", "--seeds", "1,abc", "--out", str(tmp_path / "r.json")])
+    assert line == "Error: Invalid value for '--seeds': 'abc' is not a seed (a non-negative integer)"
+
+
+def test_eval_checks_the_output_path_before_the_first_episode(no_episodes, tmp_path) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert "is a file, not a folder" in _fails([*EVAL, "--out", str(blocker / "r.json")])
+    assert "is a folder" in _fails([*EVAL, "--out", str(tmp_path)])
+
+
+def test_eval_refuses_to_resume_another_runs_file(no_episodes, tmp_path) -> None:
+    out = tmp_path / "r.json"
+    results.save(out, HEADER | {"agent": "baseline"}, [])
+    line = _fails([*EVAL, "--out", str(out)])
+    assert "holds a different run (agent 'baseline' (this run: 'oracle'))" in line
+
+
+@pytest.mark.parametrize("text", ["[1, 2]", '{"episodes": []}', "not json"])
+def test_eval_refuses_to_resume_a_file_that_is_not_results(text: str, no_episodes, tmp_path) -> None:
+    out = tmp_path / "r.json"
+    out.write_text(text)
+    assert str(out) in _fails([*EVAL, "--out", str(out)])
+
+
+def test_ctrl_c_says_how_many_episodes_are_saved_and_how_to_resume(monkeypatch, tmp_path) -> None:
+    def first_then_interrupt(config, scene, episode):
+        if episode > 0:
+            raise KeyboardInterrupt
+        return _record(scene, episode)
+
+    monkeypatch.setattr(evaluate_module, "_episode_in_worker", first_then_interrupt)
+    out = tmp_path / "r.json"
+    result = CliRunner().invoke(app, [*EVAL, "--episodes", "3", "--out", str(out)])
+    assert result.exit_code == 130
+    assert f"Interrupted: 1 episodes saved in {out}; run the same command again to resume." in result.output
+    assert len(results.read(out)["episodes"]) == 1
+
+
+@pytest.mark.parametrize("text", ["[]", '{"agent": "pcrgn"}', "{"])
+def test_report_refuses_a_file_that_is_not_results(text: str, tmp_path) -> None:
+    path = tmp_path / "r.json"
+    path.write_text(text)
+    assert str(path) in _fails(["report", str(path), "--out", str(tmp_path / "report")])
+    assert not (tmp_path / "report").exists()
+
+
+def test_report_refuses_a_missing_file_and_an_unwritable_folder(tmp_path) -> None:
+    assert "No such file" in _fails(["report", str(tmp_path / "missing.json"), "--out", str(tmp_path / "o")])
+    good = tmp_path / "r.json"
+    results.save(good, HEADER, [])
+    good.with_suffix(".txt").write_text("")
+    assert "is a file" in _fails(["report", str(good), "--out", str(good.with_suffix(".txt"))])
+
+
+@pytest.mark.parametrize("option", ["--width", "--height"])
+def test_scene_show_refuses_an_image_size_the_renderer_cannot_make(option: str, tmp_path) -> None:
+    assert "4096" in _fails(["scene", "show", option, "100000", "--out", str(tmp_path)])
+
+
+@pytest.mark.parametrize("command", [["demo"], ["scene", "show"], ["seg", "collect", "--seeds", "0"]])
+def test_commands_check_their_folder_first(command: list[str], tmp_path) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert "is a file, not a folder" in _fails([*command, "--out", str(blocker)])
+
+
+@pytest.mark.parametrize("option", ["--out", "--picture"])
+def test_seg_eval_checks_its_outputs_before_rendering(option: str, tmp_path) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    line = _fails(["seg", "eval", "--seeds", "0", option, str(blocker / "x")])
+    assert f"Invalid value for '{option}'" in line and "is a file, not a folder" in line
+
+
+def test_scene_bench_names_a_bad_seed_and_prints_a_table(monkeypatch, tmp_path) -> None:
+    assert "'x' is not a seed" in _fails(["scene", "bench", "--seeds", "0,x", "--out", str(tmp_path / "b.json")])
+    frames = {"rgb_depth_s": 0.004, "rgb_depth_segmentation_s": 0.006, "stock_renderer_three_pass_s": 0.02}
+    fake = {
+        "machine": "test",
+        "seeds": [0],
+        "house_spec_s": 0.01,
+        "build_and_settle_s": 0.5,
+        "build_and_settle_max_s": 0.6,
+        "worst_settle_displacement_m": 0.001,
+        "frames": {"320x240": {**frames, "speedup_vs_stock": 3.3}},
+        "physics_steps_per_s": 5000.0,
+        "physics_contacts": 12,
+        "reset_same_house_s": 0.05,
+        "numpy_reference_s": 0.01,
+    }
+    monkeypatch.setattr("pcrgn.sim.benchmark.benchmark_simulator", lambda seeds, repeats: fake)
+    result = CliRunner().invoke(app, ["scene", "bench", "--seeds", "0", "--out", str(tmp_path / "b.json")])
+    assert result.exit_code == 0, result.output
+    assert "320x240 frame: RGB + depth + masks" in result.output and "5,000" in result.output
+    assert (tmp_path / "b.json").exists()
+
+
+@pytest.mark.parametrize("command", [["seg", "collect", "--seeds", "0"], ["grasp", "labels", "--seeds", "0"]])
+def test_other_parallel_commands_refuse_zero_workers(command: list[str], tmp_path) -> None:
+    assert "--workers" in _fails([*command, "--workers", "0", "--out", str(tmp_path)])
+
+
+def test_a_bare_group_still_prints_its_help() -> None:
+    result = CliRunner().invoke(app, ["scene"])
+    assert "show" in result.output and "bench" in result.output

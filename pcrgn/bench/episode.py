@@ -86,6 +86,8 @@ class EpisodeLog:
     path_at_arrival: float = 0.0
     """Path driven until arrival was declared: SPL compares it with the shortest path."""
     trajectory: list[tuple[float, float]] = field(default_factory=list)
+    trajectory_times: list[float] = field(default_factory=list)
+    """Episode time (s) at each trajectory point, spread along a move by distance."""
     requests: int = 0
 
 
@@ -101,6 +103,7 @@ class Episode:
         self.log = EpisodeLog()
         x, y, _ = world.base
         self.log.trajectory.append((x, y))
+        self.log.trajectory_times.append(0.0)
         self.start = (x, y)
         self.shortest_path = self._shortest_search_path()
         points, normals = world.scene.object_models[target_index].surface_points()
@@ -157,9 +160,13 @@ class Episode:
 
     @_request
     def move_to(self, x: float, y: float, yaw: float) -> Move:
+        started = self.now()
         move = self.world.move_to(x, y, yaw)
         self.log.path_length += move.length
         self.log.trajectory.extend((float(px), float(py)) for px, py in move.path[1:])
+        along = np.cumsum(np.linalg.norm(np.diff(move.path, axis=0), axis=1))
+        share = along / along[-1] if len(along) and along[-1] > 0 else np.ones(len(along))
+        self.log.trajectory_times.extend((started + share * (self.now() - started)).tolist())
         return move
 
     @_request

@@ -1,9 +1,8 @@
-"""`pcrgn report`: results files side by side, score distributions, time-to-find curves and a
-top-down picture of every episode's trajectory."""
+"""`pcrgn report`: results files side by side, score distributions, time-to-find curves, a
+top-down picture of every episode's trajectory, and the replay page (index.html)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
@@ -12,10 +11,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from pcrgn.bench import results
+from pcrgn.bench.replay import data_uri, run_replays, scene_map
 from pcrgn.bench.rules import SEGMENTATION_BY_TRACK, TRACKS
 from pcrgn.sim.house import house
 from pcrgn.sim.maps import house_costmap
-from pcrgn.viz.topdown import save_map
+from pcrgn.sim.world import World
+from pcrgn.viz import replay as replay_page
+from pcrgn.viz.topdown import save_episode_map
 
 COLUMNS = (
     "agent",
@@ -102,15 +105,19 @@ def summary_rows(files: list[dict]) -> list[list[str]]:
     return rows
 
 
+def _markdown(header: list[str] | tuple[str, ...], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows])
+
+
 def markdown_table(files: list[dict]) -> str:
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines += ["| " + " | ".join(row) + " |" for row in summary_rows(files)]
-    return "\n".join(lines)
+    """The summary table, a row per results file, in Markdown."""
+    return _markdown(COLUMNS, summary_rows(files))
 
 
-def category_tables(files: list[dict]) -> str:
+def category_sections(files: list[dict]) -> list[dict]:
     """Per track, the mean episode total by target category (episodes in brackets), a column per
-    run: where each agent wins and loses."""
+    run: where each agent wins and loses. Each section is a title, a header and rows."""
     sections = []
     for track, runs in _by_track(files, TRACKS):
         totals: dict[str, list[list[float]]] = {}
@@ -118,17 +125,18 @@ def category_tables(files: list[dict]) -> str:
             for episode in data["episodes"]:
                 cells = totals.setdefault(episode["target"]["category"], [[] for _ in runs])
                 cells[k].append(episode["total"])
-        lines = [
-            f"### {track} track, by target category",
-            "",
-            "| target | " + " | ".join(variant(d) for d in runs) + " |",
-            "|---|" + "---|" * len(runs),
+        rows = [
+            [category.replace("_", " ")] + [f"{np.mean(v):.1f} ({len(v)})" if v else "-" for v in totals[category]]
+            for category in sorted(totals)
         ]
-        for category in sorted(totals):
-            cells = [f"{np.mean(v):.1f} ({len(v)})" if v else "-" for v in totals[category]]
-            lines.append(f"| {category.replace('_', ' ')} | " + " | ".join(cells) + " |")
-        sections.append("\n".join(lines))
-    return "\n\n".join(sections)
+        header = ["target"] + [variant(d) for d in runs]
+        sections.append({"title": f"{track} track, by target category", "header": header, "rows": rows})
+    return sections
+
+
+def category_tables(files: list[dict]) -> str:
+    """`category_sections` in Markdown."""
+    return "\n\n".join(f"### {s['title']}\n\n" + _markdown(s["header"], s["rows"]) for s in category_sections(files))
 
 
 def run_folder(data: dict) -> str:
@@ -205,39 +213,56 @@ def plot_time_to_find(files: list[dict], path: Path, budget: float = 600.0) -> l
 
 
 def plot_trajectories(data: dict, folder: Path) -> list[Path]:
-    """One top-down map per episode, with the path driven."""
+    """One top-down map per episode: the path driven, the task and the outcome."""
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for episode in data["episodes"]:
         spec = house(episode["scene_seed"])
-        trajectory = np.array(episode["trajectory"])
-        outcome = episode["state"] + (f": {episode['failure']}" if episode["failure"] else "")
-        title = f"{data['agent']}: {episode['instruction']}\ntotal {episode['total']:.1f} ({outcome})"
         path = folder / f"scene{episode['scene_seed']}_episode{episode['episode_seed']}.png"
         costmap = house_costmap(spec.bounds, spec.walls, spec.furniture)
-        paths.append(save_map(path, spec, costmap, trajectory=trajectory, title=title))
+        paths.append(save_episode_map(path, spec, costmap, episode, f"{data['agent']}: {episode['instruction']}"))
     return paths
 
 
-def write_report(result_files: list[Path], out: Path, trajectories: bool = True) -> Path:
-    """Write README.md (the tables), the plots and the trajectory maps into `out`."""
+def write_page(files: list[dict], out: Path, replays: int = 1, world: World | None = None) -> Path:
+    """`out/index.html`: the self-contained replay page (tables, plots, a replay per episode);
+    the plots must be in `out` already. The first `replays` episodes of each run are re-simulated
+    (on `world`, a default one if None) for their camera frames and grasps (`bench.replay`)."""
+    runs = [{"name": f"{variant(d)}, {d['track']} track", "episodes": run_replays(d, replays, world)} for d in files]
+    plots = [("scores", "scores.png"), ("time to find", "time_to_find.png")]
+    scenes = sorted({e["scene_seed"] for d in files for e in d["episodes"]})
+    page = {
+        "title": "PCRGN evaluation report",
+        "columns": list(COLUMNS),
+        "rows": summary_rows(files),
+        "plots": [{"title": title, "src": data_uri((out / name).read_bytes(), "png")} for title, name in plots],
+        "categories": category_sections(files),
+        "maps": {f"scene{seed}": scene_map(seed) for seed in scenes},
+        "runs": runs,
+    }
+    return replay_page.write_page(out / "index.html", page)
+
+
+def write_report(
+    result_files: list[Path], out: Path, trajectories: bool = True, replays: int = 1, world: World | None = None
+) -> Path:
+    """Write README.md (the tables), the plots, the trajectory maps and the replay page
+    (index.html) into `out`; returns README.md's path."""
+    files = [results.read(path) for path in result_files]  # every file is checked before anything is drawn
     out.mkdir(parents=True, exist_ok=True)
-    files = []
-    for path in result_files:
-        try:
-            files.append(json.loads(Path(path).read_text()))
-        except (OSError, json.JSONDecodeError) as error:
-            raise ValueError(f"cannot read results file {path}: {error}") from None
     plot_scores(files, out / "scores.png")
     plot_time_to_find(files, out / "time_to_find.png")
     if trajectories:
         for data in files:
             plot_trajectories(data, out / "trajectories" / run_folder(data))
+    write_page(files, out, replays, world)
     report = out / "README.md"
     report.write_text(
         "# Evaluation report\n\n"
         + markdown_table(files)
-        + "\n\n![scores](scores.png)\n\n![time to find](time_to_find.png)\n\n"
+        + "\n\n± is the half-width of the 95% confidence interval of the mean. "
+        + "Replays of every episode: [index.html](index.html).\n\n"
+        + "![scores](scores.png)\n\n![time to find](time_to_find.png)\n\n"
         + category_tables(files)
         + "\n"
     )

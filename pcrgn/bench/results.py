@@ -4,16 +4,68 @@ A results file is JSON: the run's configuration (agent, track, rules, clock, seg
 the episodes (each with its seeds and every score term), and `aggregate` over the totals
 (`mean`, `std`, `ci95`, `n`) and the mean of each term. It is rewritten atomically after
 every episode, so an interrupted run loses nothing and resumes where it stopped.
+
+`results.schema.json` (next to this module) is the JSON Schema of the file: every field with
+its unit and meaning. `validate` checks a file against it before it is resumed or reported.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
 from pathlib import Path
 
+import jsonschema
+
 TERMS = ("search", "grasp", "place", "spl", "t_search", "compute_s")
+SCHEMA_PATH = Path(__file__).with_name("results.schema.json")
+
+
+@functools.cache
+def _validator() -> jsonschema.protocols.Validator:
+    schema = json.loads(SCHEMA_PATH.read_text())
+    return jsonschema.validators.validator_for(schema)(schema)
+
+
+def validate(data: object, source: Path | str) -> dict:
+    """`data` if it is a results file by the schema; else ValueError naming `source` and the first
+    problem (its place in the file and what is wrong), in one line."""
+    error = jsonschema.exceptions.best_match(_validator().iter_errors(data))
+    if error is not None:
+        where = "/".join(str(part) for part in error.absolute_path) or "the top level"
+        raise ValueError(f"{source} is not a PCRGN results file (at {where}: {error.message})")
+    return data
+
+
+def read(path: Path) -> dict:
+    """Read and validate a results file; ValueError (one line) when it is missing or not one."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"cannot read results file {path}: {getattr(error, 'strerror', None) or error}") from None
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path} is not JSON ({error})") from None
+    return validate(data, path)
+
+
+def stage_times(episode: dict) -> list[tuple[float, str]]:
+    """(episode time in s, state) at which each state reached began: the start, the accepted arrival
+    and grasp, and the end (FINISHED or FAILED). Older files without `t_grasp` skip that state."""
+    times = [(0.0, "START_NAV")]
+    if episode.get("t_search") is not None:
+        times.append((episode["t_search"], "START_GSP"))
+    if episode.get("t_grasp") is not None:
+        times.append((episode["t_grasp"], "START_NAV_GOAL"))
+    if episode["state"] in ("FINISHED", "FAILED"):
+        times.append((episode["t_end"], episode["state"]))
+    return times
+
+
+def stage_at(times: list[tuple[float, str]], t: float) -> str:
+    """The state at episode time `t`, from `stage_times`."""
+    return [stage for start, stage in times if start <= t][-1]
 
 
 def aggregate(episodes: list[dict]) -> dict:
@@ -36,13 +88,14 @@ def load(path: Path, header: dict) -> list[dict]:
     if not path.exists():
         return []
     try:
-        data = json.loads(path.read_text())
-    except json.JSONDecodeError as error:
-        raise ValueError(f"{path} is not a valid results file ({error}); move it away or pick another --out") from None
+        data = read(path)
+    except ValueError as error:
+        raise ValueError(f"{error}; move it away or pick another --out") from None
     stored = {key: data.get(key) for key in header}
     if stored != header:
-        raise ValueError(f"{path} holds a different run ({stored}) than this one ({header}); pick another --out")
-    return list(data.get("episodes", []))
+        differs = ", ".join(f"{k} {stored[k]!r} (this run: {header[k]!r})" for k in header if stored[k] != header[k])
+        raise ValueError(f"{path} holds a different run ({differs}); pick another --out to keep it")
+    return list(data["episodes"])
 
 
 def save(path: Path, header: dict, episodes: list[dict]) -> None:

@@ -24,6 +24,7 @@ from pcrgn.bench.rules import (
 )
 from pcrgn.bench.tasks import make_task
 from pcrgn.geometry.frame import Frame
+from pcrgn.grasp.registry import check_detector
 from pcrgn.perception.registry import check_segmenter
 from pcrgn.sim.house.generate import validate_seed
 from pcrgn.sim.world import World
@@ -45,6 +46,8 @@ class EvalConfig:
     """Ground-truth segmentation allowed; None takes the track's MRGNC channel default."""
     segmenter: str | None = None
     """A registered segmenter for agents that take one; None lets the agent choose by the track."""
+    detector: str | None = None
+    """A registered grasp detector for agents that take one; None: the agent's default."""
 
     def __post_init__(self) -> None:
         check_choice(self.track, TRACKS, "track")
@@ -52,6 +55,8 @@ class EvalConfig:
         check_choice(self.clock, CLOCKS, "clock")
         if self.segmenter is not None:
             check_segmenter(self.segmenter)
+        if self.detector is not None:
+            check_detector(self.detector)
 
     @property
     def segmentation_allowed(self) -> bool:
@@ -64,7 +69,7 @@ class EvalConfig:
             "rules": self.rules,
             "clock": self.clock,
             "segmentation": self.segmentation_allowed,
-        } | ({"segmenter": self.segmenter} if self.segmenter is not None else {})
+        } | {k: v for k, v in (("segmenter", self.segmenter), ("detector", self.detector)) if v is not None}
 
 
 def run_episode(
@@ -82,7 +87,7 @@ def run_episode(
     """
     scene_seed, episode_seed = validate_seed(scene_seed, "scene_seed"), validate_seed(episode_seed, "episode_seed")
     world = world or World()
-    agent = agent or make_agent(config.agent, config.segmenter)
+    agent = agent or make_agent(config.agent, config.segmenter, config.detector)
     task, target = make_task(world.load(scene_seed), episode_seed)
     rules = Rules(config.rules)
     episode = Episode(world, task, target, rules, config.clock, config.segmentation_allowed)
@@ -113,6 +118,7 @@ def run_episode(
         "goal_room": task.goal_room,
         "privileged": agent.privileged,
         "segmenter": getattr(getattr(agent, "segmenter", None), "name", None),
+        "detector": config.detector,
         "total": scores[config.track],
         "tracks": scores,
         "search": search_score(log.t_search, rules),
@@ -123,6 +129,7 @@ def run_episode(
         "failure": log.failure,
         "error": error,
         "t_search": log.t_search,
+        "t_grasp": log.t_grasp,
         "t_place": log.t_place,
         "t_end": episode.now(),
         "arrival_distance": log.arrival_distance,
@@ -137,4 +144,5 @@ def run_episode(
         "wall_s": time.perf_counter() - started,
         "requests": log.requests,
         "trajectory": [[round(x, 3), round(y, 3)] for x, y in log.trajectory],
+        "trajectory_t": [round(t, 2) for t in log.trajectory_times],
     }

@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import mujoco
 import numpy as np
+from rich.table import Table
 
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.sim.house import house
@@ -102,3 +103,32 @@ def benchmark_simulator(seeds: list[int], repeats: int = 20) -> dict:
     result["reset_same_house_s"] = _median_seconds(lambda: world.reset(seeds[0], 1), 5)
     result["numpy_reference_s"] = _median_seconds(lambda: np.linalg.eigh(np.eye(300) + 1e-3), 5)
     return result
+
+
+def timings_table(result: dict) -> Table:
+    """`benchmark_simulator`'s result as a table: one row per figure, with its unit."""
+    table = Table(title=f"Simulator speed, scenes {result['seeds']} ({result['machine']})")
+    table.add_column("what")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    rows = [
+        ("house spec (generate)", result["house_spec_s"] * 1e3, "ms"),
+        ("scene build and settle (median)", result["build_and_settle_s"], "s"),
+        ("scene build and settle (worst)", result["build_and_settle_max_s"], "s"),
+        ("worst settle displacement", result["worst_settle_displacement_m"] * 1e3, "mm"),
+    ]
+    for size, frames in result["frames"].items():
+        rows += [
+            (f"{size} frame: RGB + depth", frames["rgb_depth_s"] * 1e3, "ms"),
+            (f"{size} frame: RGB + depth + masks", frames["rgb_depth_segmentation_s"] * 1e3, "ms"),
+            (f"{size} frame: mujoco.Renderer (3 passes)", frames["stock_renderer_three_pass_s"] * 1e3, "ms"),
+            (f"{size} frame: speed-up over it", frames["speedup_vs_stock"], "x"),
+        ]
+    rows += [
+        ("physics", result["physics_steps_per_s"], f"steps/s ({result['physics_contacts']} contacts)"),
+        ("reset in the same house", result["reset_same_house_s"] * 1e3, "ms"),
+        ("numpy reference (300x300 eigh)", result["numpy_reference_s"] * 1e3, "ms"),
+    ]
+    for name, value, unit in rows:
+        table.add_row(name, f"{value:.3g}" if value < 1000 else f"{value:,.0f}", unit)
+    return table

@@ -1,1 +1,2 @@
-"""Pictures: top-down maps, camera strips, and (later) grasp renders and animations."""
+"""Pictures: top-down maps, camera strips, grasp pictures, labels that do not overlap, and the
+report's self-contained replay page."""

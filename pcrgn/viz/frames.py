@@ -1,4 +1,9 @@
-"""Camera pictures: RGB, a colour-mapped depth, and a segmentation overlay with labels."""
+"""Camera pictures: RGB, depth in metres on one fixed scale, and a segmentation overlay with labels.
+
+Depth is always coloured over the sensor's whole range (0 to `MAX_DEPTH`), so two pictures
+compare by colour; pixels with no reading (nothing within range) are grey, a colour the depth
+map never uses.
+"""
 
 from __future__ import annotations
 
@@ -9,18 +14,39 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
+from matplotlib.patches import Patch
+from PIL import Image, ImageDraw
 
 from pcrgn.geometry.frame import Frame
+from pcrgn.sim.sensors import MAX_DEPTH
+from pcrgn.viz.labels import place_label
+
+DEPTH_MAP = "turbo"
+NO_READING = (128, 128, 128)
+"""The colour of depth pixels without a reading."""
 
 
-def depth_colours(depth: np.ndarray, max_depth: float | None = None) -> np.ndarray:
-    """(H, W, 3) uint8 turbo colour map of depth; invalid pixels black."""
+def depth_colours(depth: np.ndarray, max_depth: float = MAX_DEPTH) -> np.ndarray:
+    """(H, W, 3) uint8 colours of depth on the fixed scale 0..`max_depth` m; no reading grey."""
     valid = np.isfinite(depth)
-    top = max_depth or (float(depth[valid].max()) if valid.any() else 1.0)
-    scaled = np.clip(np.where(valid, depth, 0.0) / max(top, 1e-6), 0.0, 1.0)
-    rgb = (plt.get_cmap("turbo")(scaled)[..., :3] * 255).astype(np.uint8)
-    rgb[~valid] = 0
+    scaled = np.clip(np.where(valid, depth, 0.0) / max_depth, 0.0, 1.0)
+    rgb = (plt.get_cmap(DEPTH_MAP)(scaled)[..., :3] * 255).astype(np.uint8)
+    rgb[~valid] = NO_READING
     return rgb
+
+
+def depth_colourbar(fig: plt.Figure, ax: plt.Axes, max_depth: float = MAX_DEPTH) -> None:
+    """Under the depth image `ax`: a colour bar in metres, and the key of the no-reading colour.
+    The figure needs a bottom margin of about 0.6 inch for them."""
+    cax = ax.inset_axes((0.02, -0.1, 0.55, 0.04))
+    bar = fig.colorbar(ScalarMappable(Normalize(0.0, max_depth), DEPTH_MAP), cax=cax, orientation="horizontal")
+    bar.set_label("depth (m)", fontsize=8, labelpad=1)
+    bar.ax.tick_params(labelsize=7)
+    no_reading = f"no reading\n(nothing within {max_depth:g} m)"
+    key = Patch(fc=np.array(NO_READING) / 255, ec="black", lw=0.5, label=no_reading)
+    ax.legend(handles=[key], loc="upper left", bbox_to_anchor=(0.62, -0.06), fontsize=7, frameon=False)
 
 
 def instance_colours(ids: np.ndarray) -> np.ndarray:
@@ -29,11 +55,12 @@ def instance_colours(ids: np.ndarray) -> np.ndarray:
     return np.stack([(ids * 97) % 255, (ids * 57 + 80) % 255, (ids * 151 + 40) % 255], axis=-1).astype(float)
 
 
-def label_mask(ax, mask: np.ndarray, text: str, alpha: float = 0.4) -> None:
-    """Write `text` at the centre of `mask`'s pixels, white on a translucent black box."""
+def label_mask(ax: plt.Axes, mask: np.ndarray, text: str, alpha: float = 0.4) -> None:
+    """Write `text` near the centre of `mask`'s pixels, white on a translucent black box, where it
+    covers no other label of `ax` (else it is left out)."""
     rows, cols = np.nonzero(mask)
     box = {"facecolor": "black", "alpha": alpha, "pad": 1, "lw": 0}
-    ax.text(cols.mean(), rows.mean(), text, fontsize=6, color="white", ha="center", bbox=box)
+    place_label(ax, cols.mean(), rows.mean(), text, fontsize=6, color="white", bbox=box)
 
 
 def segmentation_overlay(rgb: np.ndarray, segmentation: np.ndarray, alpha: float = 0.5) -> np.ndarray:
@@ -44,23 +71,41 @@ def segmentation_overlay(rgb: np.ndarray, segmentation: np.ndarray, alpha: float
     return mixed.astype(np.uint8)
 
 
+def frame_picture(frame: Frame, width: int = 320, alpha: float = 0.35) -> np.ndarray:
+    """The frame's RGB, masks tinted where it has them, downscaled to about `width` pixels."""
+    image = frame.rgb if frame.segmentation is None else segmentation_overlay(frame.rgb, frame.segmentation, alpha)
+    step = max(1, image.shape[1] // width)
+    return np.ascontiguousarray(image[::step, ::step])
+
+
+def captioned(image: np.ndarray, text: str, height: int = 16) -> np.ndarray:
+    """`image` under a black caption bar holding `text` in white."""
+    picture = Image.new("RGB", (image.shape[1], image.shape[0] + height))
+    picture.paste(Image.fromarray(image), (0, height))
+    ImageDraw.Draw(picture).text((4, 2), text, fill="white")
+    return np.asarray(picture)
+
+
 def save_frame_strip(path: Path, frame: Frame) -> Path:
-    """RGB | depth | segmentation (when the frame has it), labelled, as one PNG."""
-    panels = [("RGB", frame.rgb), ("depth (m)", depth_colours(frame.depth))]
+    """RGB | depth (fixed scale, colour bar) | segmentation (when the frame has it), as one PNG."""
+    panels = [("RGB", frame.rgb), ("depth", depth_colours(frame.depth))]
     if frame.segmentation is not None:
         panels.append(("instances", segmentation_overlay(frame.rgb, frame.segmentation)))
-    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4.2), dpi=110)
-    for ax, (name, image) in zip(np.atleast_1d(axes), panels):
+    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4.6), dpi=110)
+    axes = np.atleast_1d(axes)
+    for ax, (name, image) in zip(axes, panels):
         ax.imshow(image)
-        ax.set_title(f"{frame.camera} camera: {name}")
+        ax.set_title(f"{frame.camera} camera: {name}, t = {frame.time:.1f} s")
         ax.axis("off")
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    depth_colourbar(fig, axes[1])
     if frame.segmentation is not None and frame.instances:
-        ax = np.atleast_1d(axes)[-1]
-        for instance, (category, name) in frame.instances.items():
-            mask = frame.segmentation == instance
-            if mask.sum() > 150 and category != "wall":
-                label_mask(ax, mask, name)
-    fig.tight_layout()
+        # The largest instances are labelled first, so a crowded view keeps the labels that matter.
+        sizes = {i: int((frame.segmentation == i).sum()) for i in frame.instances}
+        for instance in sorted(sizes, key=sizes.get, reverse=True):
+            category, name = frame.instances[instance]
+            if sizes[instance] > 150 and category != "wall":
+                label_mask(axes[-1], frame.segmentation == instance, name)
     fig.savefig(path)
     plt.close(fig)
     return path

@@ -1,7 +1,13 @@
-"""A labelled top-down map of a house: cost map, rooms, furniture, objects, robot and path."""
+"""A labelled top-down map of a house: cost map, rooms, furniture, objects, robot and path.
+
+An episode's map also marks where the robot started and ended, rings the target, outlines the
+goal room's tables, and says in its title how the episode ended and why. A legend outside the
+house keys every mark; labels that would overlap are moved or left out (`viz.labels`).
+"""
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -9,10 +15,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.patches import Circle, Rectangle
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch, Rectangle
 
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.house.spec import HouseSpec
+from pcrgn.viz.labels import place_label
 
 FURNITURE_COLOURS = {
     "table": "#b07a45",
@@ -28,10 +36,12 @@ FURNITURE_COLOURS = {
     "flowers": "#d86aa3",
     "painting": "#444444",
 }
+PATH_COLOUR, START_COLOUR, END_COLOUR = "#1f9e40", "#ffffff", "#1f9e40"
+TARGET_COLOUR, GOAL_COLOUR, OBJECT_COLOUR = "#ff00ff", "#0070ff", "#e03030"
 
 
-def draw_house(ax: plt.Axes, house: HouseSpec, costmap: CostMap | None = None, label_objects: bool = True) -> None:
-    """Draw the house onto `ax` in world metres (x right, y up)."""
+def draw_house(ax: plt.Axes, house: HouseSpec, costmap: CostMap | None = None) -> None:
+    """Draw the house's shapes onto `ax` in world metres (x right, y up); `label_house` names them."""
     if costmap is not None:
         height, width = costmap.inflated.shape
         x0, y0 = costmap.origin
@@ -41,17 +51,6 @@ def draw_house(ax: plt.Axes, house: HouseSpec, costmap: CostMap | None = None, l
     for room in house.rooms:
         x0, y0, x1, y1 = room.bounds
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=0.6, ls="--", ec="#888888"))
-        ax.text(
-            (x0 + x1) / 2,
-            (y0 + y1) / 2,
-            room.name.replace("_", " "),
-            ha="center",
-            va="center",
-            fontsize=11,
-            color="#3060a0",
-            alpha=0.55,
-            weight="bold",
-        )
     for wall in house.walls:
         (cx, cy), (sx, sy) = wall.center, wall.size
         ax.add_patch(Rectangle((cx - sx / 2, cy - sy / 2), sx, sy, color="#222222"))
@@ -59,15 +58,9 @@ def draw_house(ax: plt.Axes, house: HouseSpec, costmap: CostMap | None = None, l
         x0, y0, x1, y1 = piece.footprint
         colour = FURNITURE_COLOURS.get(piece.category, "#999999")
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=colour, ec="black", lw=0.5, alpha=0.85))
-        if not piece.model.on_wall and piece.category != "chair":
-            ax.text(
-                (x0 + x1) / 2, (y0 + y1) / 2, piece.category.replace("_", " "), ha="center", va="center", fontsize=5
-            )
     for obj in house.objects:
         x, y, _ = obj.position
-        ax.add_patch(Circle((x, y), 0.06, fc="#e03030", ec="white", lw=0.5, zorder=5))
-        if label_objects:
-            ax.text(x + 0.07, y + 0.05, obj.category.replace("_", " "), fontsize=4.5, color="#a01010", zorder=6)
+        ax.add_patch(Circle((x, y), 0.06, fc=OBJECT_COLOUR, ec="white", lw=0.5, zorder=5))
     xmin, ymin, xmax, ymax = house.bounds
     ax.set_xlim(xmin - 0.3, xmax + 0.3)
     ax.set_ylim(ymin - 0.3, ymax + 0.3)
@@ -76,9 +69,155 @@ def draw_house(ax: plt.Axes, house: HouseSpec, costmap: CostMap | None = None, l
     ax.set_ylabel("y (m)")
 
 
-def draw_robot(ax: plt.Axes, x: float, y: float, yaw: float, radius: float = 0.3, colour: str = "#1f9e40") -> None:
+def label_house(ax: plt.Axes, house: HouseSpec, label_objects: bool = True) -> None:
+    """Name the rooms, the objects and the free-standing furniture, most important first, moving
+    or leaving out a label that would overlap another. Call after the layout is final."""
+    renderer = ax.figure.canvas.get_renderer()
+    for room in house.rooms:
+        style = {"fontsize": 11, "color": "#3060a0", "alpha": 0.55, "weight": "bold"}
+        probe = ax.text(0, 0, room.name.replace("_", " "), **style)
+        corners = ax.transData.inverted().transform(probe.get_window_extent(renderer).get_points())
+        probe.remove()
+        x, y = _free_spot(house, room.bounds, *np.abs(np.diff(corners, axis=0))[0])
+        place_label(ax, x, y, room.name.replace("_", " "), **style)
+    if label_objects:
+        for obj in house.objects:
+            x, y, _ = obj.position
+            place_label(ax, x, y + 0.14, obj.category.replace("_", " "), fontsize=4.5, color="#a01010", zorder=6)
+    for piece in house.furniture:
+        if not piece.model.on_wall and piece.category != "chair":
+            x0, y0, x1, y1 = piece.footprint
+            place_label(ax, (x0 + x1) / 2, (y0 + y1) / 2, piece.category.replace("_", " "), fontsize=5)
+
+
+def _free_spot(house: HouseSpec, bounds: tuple, width: float, height: float, step: float = 0.1) -> tuple[float, float]:
+    """The point nearest the centre of the rectangle `bounds` where a `width` x `height` box stays
+    inside it and clear of furniture and objects (the centre itself when there is none)."""
+    x0, y0, x1, y1 = bounds
+    centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+    xs, ys = np.meshgrid(
+        np.arange(x0 + width / 2, x1 - width / 2, step), np.arange(y0 + height / 2, y1 - height / 2, step)
+    )
+    spots = np.stack([xs.ravel(), ys.ravel()], axis=1)
+    half = np.array([width / 2 + 0.05, height / 2 + 0.05])
+    free = np.ones(len(spots), dtype=bool)
+    obstacles = [piece.footprint for piece in house.furniture]
+    obstacles += [
+        (o.position[0] - 0.1, o.position[1] - 0.1, o.position[0] + 0.1, o.position[1] + 0.1) for o in house.objects
+    ]
+    for a0, b0, a1, b1 in obstacles:
+        free &= ~(
+            (spots[:, 0] + half[0] > a0)
+            & (spots[:, 0] - half[0] < a1)
+            & (spots[:, 1] + half[1] > b0)
+            & (spots[:, 1] - half[1] < b1)
+        )
+    if not free.any():
+        return float(centre[0]), float(centre[1])
+    best = spots[free][np.argmin(np.linalg.norm(spots[free] - centre, axis=1))]
+    return float(best[0]), float(best[1])
+
+
+def draw_robot(ax: plt.Axes, x: float, y: float, yaw: float, radius: float = 0.3, colour: str = PATH_COLOUR) -> None:
+    """The robot's base as a disc, its heading as an arrow."""
     ax.add_patch(Circle((x, y), radius, fc=colour, ec="black", alpha=0.8, zorder=7))
     ax.arrow(x, y, 0.45 * np.cos(yaw), 0.45 * np.sin(yaw), width=0.04, color="black", zorder=8)
+
+
+START_STYLE = {"marker": "o", "ms": 8, "mfc": START_COLOUR, "mec": "black", "ls": ""}
+END_STYLE = {"marker": "s", "ms": 8, "mfc": END_COLOUR, "mec": "black", "ls": ""}
+
+
+def goal_tables(house: HouseSpec, goal_room: str) -> list[tuple[float, float, float, float]]:
+    """Footprints (x0, y0, x1, y1) of the tables an episode may place on."""
+    return [p.footprint for p in house.furniture if p.category == "table" and p.room == goal_room]
+
+
+def mark_task(ax: plt.Axes, house: HouseSpec, episode: dict) -> None:
+    """Ring the episode's target and outline its goal room's tables."""
+    x, y, _ = house.objects[episode["target"]["index"]].position
+    ax.add_patch(Circle((x, y), 0.2, fill=False, ec=TARGET_COLOUR, lw=2.0, zorder=9))
+    for x0, y0, x1, y1 in goal_tables(house, episode["goal_room"]):
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec=GOAL_COLOUR, lw=2.5, zorder=9))
+
+
+def draw_path(ax: plt.Axes, trajectory: np.ndarray) -> None:
+    """The path driven, a start and an end marker."""
+    ax.plot(trajectory[:, 0], trajectory[:, 1], "-", color=PATH_COLOUR, lw=1.5, zorder=6)
+    ax.plot(*trajectory[0], zorder=10, **START_STYLE)
+    ax.plot(*trajectory[-1], zorder=10, **END_STYLE)
+
+
+def episode_keys(target: str = "target", goal: str = "goal-room tables") -> list:
+    """Legend keys of the task marks and the path."""
+    return [
+        Line2D([], [], marker="o", ls="", ms=11, mfc="none", mec=TARGET_COLOUR, mew=2, label=target),
+        Patch(fill=False, ec=GOAL_COLOUR, lw=2.5, label=goal),
+        Line2D([], [], color=PATH_COLOUR, lw=1.5, label="path driven"),
+        Line2D([], [], label="start", **START_STYLE),
+        Line2D([], [], label="end", **END_STYLE),
+    ]
+
+
+def house_keys() -> list:
+    """Legend keys of what every map shows."""
+    return [
+        Line2D([], [], marker="o", ls="", ms=5, mfc=OBJECT_COLOUR, mec="white", label="object"),
+        Patch(fc="0.25", label="obstacle (cost map)"),
+        Patch(fc="0.8", label="too close for the base"),
+    ]
+
+
+def outcome(episode: dict) -> str:
+    """`total 91.7 (FINISHED)` or `total 38.8 (FAILED: the grasps scored 0)`."""
+    reason = f": {episode['failure']}" if episode.get("failure") else ""
+    return f"total {episode['total']:.1f} ({episode['state']}{reason})"
+
+
+def episode_figure(
+    house: HouseSpec, costmap: CostMap | None, episode: dict, heading: str, trajectory: bool = True, dpi: int = 150
+) -> tuple[plt.Figure, plt.Axes]:
+    """The map of one episode (a result record): task marks, the path unless `trajectory` is
+    False (the replay page draws it itself), a legend, labels, and a title of `heading` and the
+    outcome with its reason. The layout is final: world-to-pixel transforms hold after it."""
+    fig, ax = new_map(house, costmap, dpi)
+    mark_task(ax, house, episode)
+    if trajectory and len(episode["trajectory"]) > 1:
+        draw_path(ax, np.array(episode["trajectory"]))
+    target, goal = episode["target"]["category"].replace("_", " "), episode["goal_room"].replace("_", " ")
+    title = "\n".join(textwrap.wrap(f"{heading}: {outcome(episode)}", 100))
+    finish_map(fig, ax, house, episode_keys(f"target: {target}", f"goal: {goal} table") + house_keys(), title)
+    return fig, ax
+
+
+def new_map(house: HouseSpec, costmap: CostMap | None, dpi: int = 150) -> tuple[plt.Figure, plt.Axes]:
+    """A figure with the house drawn, room left for the legend; `finish_map` completes it."""
+    fig, ax = plt.subplots(figsize=(11, 8), dpi=dpi, layout="constrained")
+    draw_house(ax, house, costmap)
+    return fig, ax
+
+
+def to_pixels(fig: plt.Figure, ax: plt.Axes, points: np.ndarray) -> np.ndarray:
+    """(N, 2) world points as (column, row) pixels of the figure saved at its own dpi."""
+    display = ax.transData.transform(np.asarray(points, dtype=float).reshape(-1, 2))
+    return np.stack([display[:, 0], fig.bbox.height - display[:, 1]], axis=1)
+
+
+def finish_map(fig: plt.Figure, ax: plt.Axes, house: HouseSpec, keys: list, title: str) -> None:
+    """The legend right of the map and the title, then the layout frozen and the labels placed."""
+    fig.legend(handles=keys, loc="outside right upper", fontsize=8, frameon=False)
+    ax.set_title(title, fontsize=10)
+    fig.canvas.draw()  # runs the constrained layout ...
+    fig.set_layout_engine("none")  # ... and keeps it, so labels are measured where they will be
+    label_house(ax, house)
+
+
+def save_episode_map(path: Path, house: HouseSpec, costmap: CostMap | None, episode: dict, heading: str) -> Path:
+    """Write `episode_figure` as a PNG."""
+    fig, _ = episode_figure(house, costmap, episode, heading)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
 
 
 def save_map(
@@ -86,18 +225,17 @@ def save_map(
     house: HouseSpec,
     costmap: CostMap | None = None,
     robot: tuple[float, float, float] | None = None,
-    trajectory: np.ndarray | None = None,
     title: str | None = None,
 ) -> Path:
-    """Write the top-down map PNG to `path`."""
-    fig, ax = plt.subplots(figsize=(9, 8), dpi=150)
-    draw_house(ax, house, costmap)
-    if trajectory is not None and len(trajectory) > 1:
-        ax.plot(trajectory[:, 0], trajectory[:, 1], "-", color="#1f9e40", lw=1.5, zorder=6)
+    """Write the top-down map of a house (and the robot, where given) to `path`."""
+    fig, ax = new_map(house, costmap)
+    keys = house_keys()
     if robot is not None:
         draw_robot(ax, *robot)
-    ax.set_title(title or f"house {house.seed}")
-    fig.tight_layout()
+        style = {"marker": "o", "ls": "", "ms": 9, "mfc": PATH_COLOUR, "mec": "black"}
+        robot_key = Line2D([], [], label="robot (arrow: heading)", **style)
+        keys.insert(0, robot_key)
+    finish_map(fig, ax, house, keys, title or f"house {house.seed}")
     fig.savefig(path)
     plt.close(fig)
     return path
