@@ -6,7 +6,11 @@ from pathlib import Path
 
 import typer
 
-app = typer.Typer(help="PCRGN: find-grasp-place household robot and its MuJoCo benchmark.", no_args_is_help=True)
+from pcrgn.cli_errors import OneLineErrors, bad, parse_seeds, writable_file, writable_folder
+
+app = typer.Typer(
+    cls=OneLineErrors, help="PCRGN: find-grasp-place household robot and its MuJoCo benchmark.", no_args_is_help=True
+)
 scene_app = typer.Typer(help="Build and inspect houses.", no_args_is_help=True)
 app.add_typer(scene_app, name="scene")
 seg_app = typer.Typer(help="The learned instance segmenter: its data, training and evaluation.", no_args_is_help=True)
@@ -23,6 +27,7 @@ def demo(
     """Run one full PCRGN episode (easy track) and write what it saw and did."""
     from pcrgn.demo import run_demo
 
+    writable_folder(out)
     try:
         result = run_demo(out, seed, episode_seed, clock=clock)
     except ValueError as error:
@@ -40,12 +45,13 @@ def scene_show(
     seed: int = typer.Option(0, help="Scene seed (any non-negative integer)."),
     episode_seed: int = typer.Option(0, help="Episode seed: draws the robot's start pose."),
     out: Path = typer.Option(Path("out/scene"), help="Folder for the pictures."),
-    width: int = typer.Option(640, help="Camera image width (px)."),
-    height: int = typer.Option(480, help="Camera image height (px)."),
+    width: int = typer.Option(640, min=16, max=4096, help="Camera image width (px)."),
+    height: int = typer.Option(480, min=16, max=4096, help="Camera image height (px)."),
 ) -> None:
     """Write a top-down map and the head and hand camera views from the start pose."""
     from pcrgn.sim.show import show_scene
 
+    writable_folder(out)
     try:
         paths = show_scene(seed, episode_seed, out, width, height)
     except ValueError as error:
@@ -57,33 +63,26 @@ def scene_show(
 @scene_app.command("bench")
 def scene_bench(
     seeds: str = typer.Option("0,1,2,3,4", help="Comma-separated scene seeds to time."),
-    repeats: int = typer.Option(20, help="Repeats per frame timing (the median is kept)."),
+    repeats: int = typer.Option(20, min=1, help="Repeats per frame timing (the median is kept)."),
     out: Path = typer.Option(Path("out/bench_sim.json"), help="Where to write the timings (JSON)."),
 ) -> None:
-    """Time house generation, build and settle, frames and physics; print and save them."""
+    """Time house generation, build and settle, frames and physics; print a table and save them."""
     import json
 
-    from pcrgn.sim.benchmark import benchmark_simulator
+    from rich.console import Console
 
-    result = benchmark_simulator([int(s) for s in seeds.split(",")], repeats)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    from pcrgn.sim.benchmark import benchmark_simulator, timings_table
+
+    writable_file(out)
+    result = benchmark_simulator(parse_seeds(seeds), repeats)
     out.write_text(json.dumps(result, indent=2))
-    typer.echo(json.dumps(result, indent=2))
+    Console().print(timings_table(result))
+    typer.echo(f"wrote {out}")
 
 
 def _pairs(split: str | None, seeds: str | None, episodes: int) -> list[tuple[int, int]]:
-    from pcrgn.sim.house.generate import validate_seed
-    from pcrgn.sim.splits import split_seeds
-
-    if (split is None) == (seeds is None):
-        raise typer.BadParameter("give exactly one of --split or --seeds")
-    try:
-        scenes = split_seeds(split) if split else [validate_seed(int(s)) for s in seeds.split(",") if s.strip()]
-    except ValueError as error:
-        raise typer.BadParameter(str(error)) from None
-    if episodes < 1:
-        raise typer.BadParameter("--episodes must be at least 1")
-    return [(scene, episode) for scene in scenes for episode in range(episodes)]
+    """Every (scene seed, episode seed) of the run."""
+    return [(scene, episode) for scene in _scene_seeds(split, seeds) for episode in range(episodes)]
 
 
 @app.command("eval")
@@ -92,7 +91,7 @@ def eval_command(
     track: str = typer.Option("easy", help="easy | normal | grasp | search."),
     split: str = typer.Option(None, help="Scene split: train | val | test."),
     seeds: str = typer.Option(None, help="Comma-separated scene seeds (instead of --split)."),
-    episodes: int = typer.Option(1, help="Episodes per scene (episode seeds 0..N-1)."),
+    episodes: int = typer.Option(1, min=1, help="Episodes per scene (episode seeds 0..N-1)."),
     clock: str = typer.Option("realtime", help="realtime (sim + agent compute) | sim (reproducible)."),
     rules: str = typer.Option("mrgnc", help="mrgnc | physical."),
     segmentation: bool = typer.Option(
@@ -103,7 +102,10 @@ def eval_command(
     segmenter: str = typer.Option(
         None, help="ground-truth | learned (agents with a choice; default: ground truth where the track allows it)."
     ),
-    workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
+    detector: str = typer.Option(
+        None, help="Grasp detector: analytic | learned | learned+rerank (agents with a choice; default: analytic)."
+    ),
+    workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
     out: Path = typer.Option(Path("out/results.json"), help="Results JSON (resumed when it exists)."),
 ) -> None:
@@ -111,21 +113,33 @@ def eval_command(
     from rich.console import Console
     from rich.table import Table
 
+    from pcrgn.bench import results
     from pcrgn.bench.evaluate import evaluate
     from pcrgn.bench.report import COLUMNS, summary_rows
     from pcrgn.bench.run import EvalConfig
 
+    pairs = _pairs(split, seeds, episodes)
+    writable_file(out)
     try:
-        config = EvalConfig(agent, track, rules, clock, segmentation, segmenter)
+        config = EvalConfig(agent, track, rules, clock, segmentation, segmenter, detector)
         from pcrgn.agents import SEGMENTER_AGENTS, make_agent
         from pcrgn.perception.registry import shared_segmenter
 
-        make_agent(agent, segmenter)
+        make_agent(agent, segmenter, detector)  # missing or damaged detector weights fail here
         if agent in SEGMENTER_AGENTS and (segmenter or ("learned" if not config.segmentation_allowed else None)):
             shared_segmenter(segmenter or "learned")  # missing or damaged weights fail here, before any episode
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
-    result = evaluate(config, _pairs(split, seeds, episodes), out, workers, address)
+    try:
+        results.load(out, config.header())  # another run's file or a non-results file fails before any episode
+    except ValueError as error:
+        raise bad("--out", str(error)) from None
+    try:
+        result = evaluate(config, pairs, out, workers, address)
+    except KeyboardInterrupt:
+        saved = len(results.load(out, config.header()))
+        typer.echo(f"Interrupted: {saved} episodes saved in {out}; run the same command again to resume.", err=True)
+        raise typer.Exit(130) from None
     table = Table(title=f"{agent} on {track} ({out})")
     for name in ("scene", "episode", "total", "search", "grasp", "place", "state", "failure"):
         table.add_column(name)
@@ -150,39 +164,73 @@ def eval_command(
     console.print(summary)
 
 
+REPLAYS_HELP = "Episodes per results file re-simulated for the replay's camera frames and grasps (0: none)."
+
+
 @app.command("report")
 def report_command(
     results_files: list[Path] = typer.Argument(..., help="One or more results JSON files."),
     out: Path = typer.Option(Path("out/report"), help="Folder for the report."),
     trajectories: bool = typer.Option(True, help="Draw every episode's trajectory."),
+    replays: int = typer.Option(1, min=0, help=REPLAYS_HELP),
 ) -> None:
-    """Compare results files: a table, score distributions, time-to-find, trajectories."""
+    """Compare results files: a table, score distributions, time-to-find, trajectories, and the
+    replay page (OUT/index.html)."""
     from pcrgn.bench.report import markdown_table, write_report
 
+    files = _read_results(results_files)
+    path = write_report(results_files, writable_folder(out), trajectories, replays)
+    typer.echo(markdown_table(files))
+    typer.echo(f"wrote {path} and {out / 'index.html'}")
+
+
+@app.command("view")
+def view_command(
+    results_files: list[Path] = typer.Argument(..., help="One or more results JSON files."),
+    out: Path = typer.Option(Path("out/view"), help="Folder the replay page is written to."),
+    replays: int = typer.Option(1, min=0, help=REPLAYS_HELP),
+    port: int = typer.Option(8000, min=0, max=65535, help="Port on 127.0.0.1 (0: any free port)."),
+) -> None:
+    """Write the replay page of these results and serve it on localhost until Ctrl-C."""
+    from pcrgn.bench.report import write_report
+    from pcrgn.viz.replay import local_server
+
+    _read_results(results_files)
+    write_report(results_files, writable_folder(out), trajectories=False, replays=replays)
     try:
-        path = write_report(results_files, out, trajectories)
+        server = local_server(out, port)
+    except OSError as error:
+        raise bad("--port", f"cannot serve on 127.0.0.1:{port} ({error.strerror or error})") from None
+    typer.echo(f"serving {out / 'index.html'} at http://127.0.0.1:{server.server_address[1]}/ (Ctrl-C stops)")
+    with server:
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            typer.echo("stopped")
+
+
+def _read_results(paths: list[Path]) -> list[dict]:
+    """Every results file, validated; one line and exit code 2 for the first that is not one."""
+    from pcrgn.bench import results
+
+    try:
+        return [results.read(path) for path in paths]
     except ValueError as error:
-        raise typer.BadParameter(str(error)) from None
-    typer.echo(markdown_table([__import__("json").loads(p.read_text()) for p in results_files]))
-    typer.echo(f"wrote {path}")
+        raise bad("RESULTS_FILES", str(error)) from None
 
 
 def _scene_seeds(split: str | None, seeds: str | None) -> list[int]:
     """The scene seeds of exactly one of --split or --seeds; BadParameter otherwise."""
-    from pcrgn.sim.house.generate import validate_seed
     from pcrgn.sim.splits import split_seeds
 
     if (split is None) == (seeds is None):
         raise typer.BadParameter("give exactly one of --split or --seeds")
+    if seeds is not None:
+        return parse_seeds(seeds)
     try:
-        if split:
-            return split_seeds(split)
-        scenes = [validate_seed(int(s)) for s in seeds.split(",") if s.strip()]
+        return split_seeds(split)
     except ValueError as error:
-        raise typer.BadParameter(str(error)) from None
-    if not scenes:
-        raise typer.BadParameter("--seeds lists no seed")
-    return scenes
+        raise bad("--split", str(error)) from None
 
 
 @seg_app.command("collect")
@@ -190,7 +238,7 @@ def seg_collect(
     split: str = typer.Option(None, help="Scene split: train | val | test."),
     seeds: str = typer.Option(None, help="Comma-separated scene seeds (instead of --split)."),
     out: Path = typer.Option(..., help="Data set folder (images/, shards/, annotations.json, stats.json); resumed."),
-    workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
+    workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
     randomize: bool = typer.Option(
         None,
@@ -206,6 +254,7 @@ def seg_collect(
     from pcrgn.perception.learned.collect import CollectConfig, collect
 
     scenes = _scene_seeds(split, seeds)
+    writable_folder(out)
     try:
         config = CollectConfig(views, randomize)
         stats = collect(scenes, out, config, workers, address)
@@ -309,6 +358,9 @@ def seg_eval(
     if data is not None and (split or seeds):
         raise typer.BadParameter("give --data, or one of --split / --seeds, not both")
     scenes = None if data is not None else _scene_seeds(split, seeds)
+    writable_file(out)
+    if picture is not None:
+        writable_file(picture, "--picture")
     try:
         LearnedSegmenter(weights, backend=backend)  # a bad weights file fails before any rendering
         images, entries, annotations = collected_views(data) if data is not None else rendered_views(scenes)
@@ -338,7 +390,7 @@ def grasp_labels(
     per_category: int = typer.Option(3, help="Prototypes per category (every instance maps to its nearest)."),
     categories: str = typer.Option(None, help="Comma-separated categories (default: all)."),
     max_points: int = typer.Option(None, help="Most label points per model (default: the settings' 160)."),
-    workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
+    workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
 ) -> None:
     """Label the prototypes' grasp grids with the benchmark's metric (cached by model and metric version)."""
@@ -371,7 +423,7 @@ def grasp_collect(
     categories: str = typer.Option(None, help="Comma-separated target categories (default: all)."),
     objects_per_scene: int = typer.Option(None, help="At most this many targets per house (default: all)."),
     camera: str = typer.Option("640x480", help="Camera size WxH."),
-    workers: int = typer.Option(1, help="Parallel workers (Ray); 1 runs in this process."),
+    workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
 ) -> None:
     """Drive to every target as PCRGN does, capture its views and write labelled pieces."""
@@ -408,6 +460,113 @@ def grasp_show(
         raise typer.BadParameter(f"{data} holds no finished piece")
     path = save_piece_view(data, piece or pieces[0], out, grasps)
     typer.echo(f"wrote {path}")
+
+
+@grasp_app.command("train")
+def grasp_train(
+    data: Path = typer.Option(..., help="Grasp data set holding train and val pieces (pcrgn grasp collect)."),
+    out: Path = typer.Option(..., help="Run folder: config, log, checkpoints, best.pt, curves.png; resumed."),
+    steps: int = typer.Option(6000, help="Optimiser steps in all (raise it to extend a finished run)."),
+    batch_size: int = typer.Option(4, help="Pieces per step."),
+    lr: float = typer.Option(1e-3, help="Peak learning rate (AdamW, warm-up then cosine)."),
+    label: str = typer.Option("quality", help="Graspness targets: quality (eq. 3) | plain (GSNet's)."),
+    head_share: float = typer.Option(0.25, help="Share of samples showing the head view alone."),
+    eval_every: int = typer.Option(500, help="Steps between validations."),
+    val_limit: int = typer.Option(100, help="Val pieces scored at each validation."),
+    threads: int = typer.Option(1, help="Torch CPU threads."),
+    seed: int = typer.Option(0, help="Seed of the initial weights and the batches."),
+    init: Path = typer.Option(None, help="Start a new run from these weights (e.g. the shipped detector)."),
+) -> None:
+    """Train the GSNet-style grasp network; resumable, validated, logged to OUT/log.txt."""
+    from pcrgn.grasp.learned.data import GraspPieces
+    from pcrgn.grasp.learned.model import GraspNetConfig
+    from pcrgn.grasp.learned.train import GraspTrainConfig, train
+
+    try:
+        grid = GraspPieces(data, split="train").network_grid()
+        config = GraspTrainConfig(
+            steps=steps,
+            batch_size=batch_size,
+            lr=lr,
+            eval_every=eval_every,
+            val_limit=val_limit,
+            threads=threads,
+            seed=seed,
+            head_share=head_share,
+            label=label,
+            model=GraspNetConfig(**grid),
+        )
+        summary = train(data, out, config, init)
+    except (ValueError, FileNotFoundError) as error:
+        raise typer.BadParameter(str(error)) from None
+    typer.echo(f"best validation top-1 label score {summary['best_val_top1']:.2f} after {summary['steps']} steps")
+
+
+@grasp_app.command("export")
+def grasp_export(
+    weights: Path = typer.Option(..., help="Trained weights (a run's best.pt)."),
+    command: str = typer.Option(
+        "bash scripts/train_grasp_detector.sh", help="The command that made them, for the manifest."
+    ),
+) -> None:
+    """Ship trained grasp network weights in the package, with their checked manifest."""
+    import json
+
+    from pcrgn.grasp.learned.weights import ship
+
+    run = weights.parent
+    extra = {"command": command}
+    for name in ("config.json", "history.json"):
+        if (run / name).is_file():
+            extra[name.removesuffix(".json")] = json.loads((run / name).read_text())
+    try:
+        target = ship(weights, extra)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    typer.echo(f"wrote {target} and its manifest")
+
+
+@grasp_app.command("eval")
+def grasp_eval(
+    data: Path = typer.Option(..., help="Grasp data set folder (pcrgn grasp collect)."),
+    split: str = typer.Option(None, help="Houses whose pieces are scored: train | val | test."),
+    seeds: str = typer.Option(None, help="Comma-separated scene seeds (instead of --split)."),
+    detectors: str = typer.Option(
+        "analytic,learned", help="Comma-separated registered detectors; times are ratios to the first."
+    ),
+    weights: Path = typer.Option(None, help="Grasp network weights for the learned detectors (default: shipped)."),
+    limit: int = typer.Option(100, min=1, help="Pieces scored (the first ones of those houses)."),
+    out: Path = typer.Option(Path("out/grasp_eval.json"), help="JSON with every piece's scores and the summary."),
+) -> None:
+    """Score detectors on pieces as an episode scores a submission (MRGNC), hand views and head view alone."""
+    import json
+
+    from rich.progress import Progress
+
+    from pcrgn.grasp.learned.report import evaluate_detectors
+    from pcrgn.grasp.registry import make_detector
+
+    names = [n.strip() for n in detectors.split(",") if n.strip()]
+    scenes = _scene_seeds(split, seeds)
+    try:
+        chosen = {n: make_detector(n, weights) for n in names}
+        with Progress() as bar:
+            task = bar.add_task("grasp eval", total=limit)
+            result = evaluate_detectors(
+                data, chosen, scenes, limit, lambda done, total: bar.update(task, completed=done, total=total)
+            )
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(
+        json.dumps({"command": "pcrgn grasp eval", "weights": str(weights) if weights else None, **result}, indent=1)
+    )
+    for key, cell in result["summary"].items():
+        typer.echo(
+            f"{key:28s} mean score {cell['mean_score']:5.1f}  zero {cell['zero_share']:4.0%}  "
+            f"median {cell['median_seconds'] * 1000:7.1f} ms"
+        )
+    typer.echo(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,6 @@ data="${DATA:-data}"
 run="${RUN:-runs/seg_main}"
 pcrgn seg collect --split train --out "$data/seg_train" --workers "${WORKERS:-1}"
 pcrgn seg collect --split val --out "$data/seg_val" --workers "${WORKERS:-1}"
-pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "$run" --steps 7000 --batch-size 8 \
+pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "$run" --steps 5000 --batch-size 8 \
   --threads "${THREADS:-1}"
 pcrgn seg export --weights "$run/best.pt" --val "$data/seg_val"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from pcrgn.grasp.learned.model import GraspNetConfig, GraspNetwork
 from pcrgn.weights import check_manifest as _check_manifest
-from pcrgn.weights import load_payload, load_state, save_payload
+from pcrgn.weights import load_payload, load_state, save_payload, write_manifest
 
 FORMAT = "pcrgn-graspnet-v1"
 SHIPPED = Path(__file__).parent / "shipped" / "grasp_detector.pt"
@@ -31,3 +31,11 @@ def load_weights(path: Path | None = None) -> tuple[GraspNetwork, dict]:
     network = GraspNetwork(GraspNetConfig.from_dict(payload["config"]))
     load_state(network, payload, path, REBUILD)
     return network.eval(), payload["info"]
+
+
+def ship(weights: Path, extra: dict | None = None, target: Path = SHIPPED) -> Path:
+    """Copy checked weights into the package (default: the shipped file) with their manifest."""
+    network, info = load_weights(weights)
+    save_weights(target, network, info)
+    write_manifest(target, extra)
+    return target

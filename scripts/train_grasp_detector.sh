@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Rebuild the shipped grasp detector from nothing: the prototypes' grasp labels, the val and train
+# pieces, the training run, and the weights shipped into the package with their manifest.
+# Resumable at every step: rerun after an interruption (finished labels and pieces are kept).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+data="${DATA:-data}/grasp"
+run="${RUN:-runs/grasp_main}"
+workers="${WORKERS:-2}"
+pcrgn grasp labels --split train --out "$data/grasp_label" --workers "$workers"
+pcrgn grasp collect --split val --out "$data" --pieces 1 --objects-per-scene 8 --workers "$workers"
+pcrgn grasp collect --split train --out "$data" --pieces "${PIECES:-4}" --workers "$workers"
+pcrgn grasp train --data "$data" --out "$run" --steps "${STEPS:-6000}" --threads "${THREADS:-1}"
+pcrgn grasp export --weights "$run/best.pt"
