@@ -219,6 +219,17 @@ def _read_results(paths: list[Path]) -> list[dict]:
         raise bad("RESULTS_FILES", str(error)) from None
 
 
+def _camera_size(text: str, option: str = "--camera") -> tuple[int, int]:
+    """WxH with both sides in 16..4096 px; BadParameter otherwise."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise bad(option, f"{text!r} is not a size WxH such as 640x480") from None
+    if not (16 <= width <= 4096 and 16 <= height <= 4096):
+        raise bad(option, f"{text} is outside 16x16..4096x4096")
+    return width, height
+
+
 def _scene_seeds(split: str | None, seeds: str | None) -> list[int]:
     """The scene seeds of exactly one of --split or --seeds; BadParameter otherwise."""
     from pcrgn.sim.splits import split_seeds
@@ -398,6 +409,7 @@ def grasp_labels(
     from pcrgn.grasp.labels.grid import LabelSettings
 
     scenes = _scene_seeds(split, seeds)
+    writable_folder(out)
     try:
         settings = LabelSettings() if max_points is None else LabelSettings(max_points=max_points)
         wanted = [c.strip() for c in categories.split(",")] if categories else None
@@ -430,8 +442,9 @@ def grasp_collect(
     from pcrgn.grasp.dataset.collect import CollectConfig, collect
 
     scenes = _scene_seeds(split, seeds)
+    writable_folder(out)
+    width, height = _camera_size(camera)
     try:
-        width, height = (int(v) for v in camera.lower().split("x"))
         wanted = tuple(c.strip() for c in categories.split(",")) if categories else None
         config = CollectConfig(pieces, wanted, objects_per_scene, (width, height))
         stats = collect(scenes, out, config, workers, address)
@@ -548,6 +561,7 @@ def grasp_eval(
 
     names = [n.strip() for n in detectors.split(",") if n.strip()]
     scenes = _scene_seeds(split, seeds)
+    writable_file(out)
     try:
         chosen = {n: make_detector(n, weights) for n in names}
         with Progress() as bar:

@@ -195,3 +195,28 @@ def test_other_parallel_commands_refuse_zero_workers(command: list[str], tmp_pat
 def test_a_bare_group_still_prints_its_help() -> None:
     result = CliRunner().invoke(app, ["scene"])
     assert "show" in result.output and "bench" in result.output
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["grasp", "labels", "--seeds", "0"], "is a file"),
+        (["grasp", "collect", "--seeds", "0"], "is a file"),
+        (["grasp", "eval", "--data", ".", "--seeds", "0"], "is a folder"),
+    ],
+)
+def test_grasp_commands_check_their_output_first(args: list[str], expected: str, tmp_path) -> None:
+    """Folders' commands refuse a file, the eval's JSON refuses a folder, before any work."""
+    taken = tmp_path / "taken"
+    taken.touch()
+    assert expected in _fails([*args, "--out", str(tmp_path if "eval" in args else taken)])
+
+
+@pytest.mark.parametrize("camera", ["640by480", "8x8", "640x99999"])
+def test_grasp_collect_refuses_bad_camera_sizes(camera: str, tmp_path) -> None:
+    assert "--camera" in _fails(["grasp", "collect", "--seeds", "0", "--out", str(tmp_path), "--camera", camera])
+
+
+def test_grasp_eval_names_an_unknown_detector(tmp_path) -> None:
+    line = _fails(["grasp", "eval", "--data", str(tmp_path), "--seeds", "0", "--detectors", "magic"])
+    assert "unknown grasp detector 'magic'" in line
