@@ -51,6 +51,87 @@ class Run:
         torch.save(payload, tmp)
         os.replace(tmp, self.folder / name)
 
+    def resume(self, model: torch.nn.Module, optimiser: torch.optim.Optimizer) -> dict | None:
+        """The saved state, with the model, optimiser and torch RNG restored, if the run has a
+        checkpoint; None (and nothing touched) if it has none."""
+        checkpoint = self.folder / "checkpoint.pt"
+        if not checkpoint.exists():
+            return None
+        saved = torch.load(checkpoint, weights_only=False)
+        model.load_state_dict(saved["model"])
+        optimiser.load_state_dict(saved["optimiser"])
+        torch.set_rng_state(saved["torch_rng"])
+        self.log(f"resumed at step {saved['state']['step']}")
+        return saved["state"]
+
+    def checkpoint(self, model: torch.nn.Module, optimiser: torch.optim.Optimizer, state: dict) -> None:
+        """Everything a resume needs, written atomically, and the history beside it."""
+        payload = {
+            "model": model.state_dict(),
+            "optimiser": optimiser.state_dict(),
+            "torch_rng": torch.get_rng_state(),
+            "state": state,
+        }
+        self.save("checkpoint.pt", payload)
+        (self.folder / "history.json").write_text(json.dumps(state["history"], indent=1))
+
+
+def start_state(run: Run, model, optimiser, best_key: str, init: Path | None, load, what: str) -> dict:
+    """The state to train from: the run's checkpoint if it has one; otherwise a new state, the model
+    first loaded from `init` by `load` (path -> (model, info)) when given, and `what` logged."""
+    state = run.resume(model, optimiser)
+    if state is not None:
+        return state
+    if init is not None:
+        start, _ = load(init)
+        if start.config != model.config:
+            raise ValueError(f"{init} has another shape ({start.config}) than this run's model ({model.config})")
+        model.load_state_dict(start.state_dict())
+        run.log(f"initialised from {init}")
+    run.log(f"training {what}; config in config.json")
+    return new_state(best_key)
+
+
+def optimiser_step(model: torch.nn.Module, optimiser: torch.optim.Optimizer, loss: torch.Tensor) -> None:
+    """One update on `loss`, gradients clipped to norm 10."""
+    optimiser.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+    optimiser.step()
+
+
+def new_state(best_key: str) -> dict:
+    """A run's state before its first step: step, wall seconds, loss and validation history, best metric."""
+    return {"step": 0, "history": {"loss": [], "val": []}, best_key: -1.0, "wall": 0.0}
+
+
+class LossLog:
+    """Running means of the loss terms, appended to the history and logged every `every` steps
+    and at the last one, with the rate and the time left."""
+
+    def __init__(self, terms: tuple[str, ...], every: int, steps: int):
+        self.terms, self.every, self.steps = terms, every, steps
+        self.running = dict.fromkeys(terms, 0.0)
+
+    def add(self, run: Run, state: dict, terms: dict, note: str = "") -> None:
+        """Count step `state["step"]`'s terms (already taken); log when due."""
+        for k in self.terms:
+            self.running[k] += float(terms[k].detach())
+        step = state["step"]
+        if step % self.every and step != self.steps:
+            return
+        n = self.every if step % self.every == 0 else step % self.every
+        means = {k: self.running[k] / n for k in self.terms}
+        state["history"]["loss"].append({"step": step, **means})
+        self.running = dict.fromkeys(self.terms, 0.0)
+        rate = state["wall"] / step
+        run.log(
+            f"step {step}/{self.steps} "
+            + " ".join(f"{k} {v:.4g}" for k, v in means.items())
+            + note
+            + f" {rate:.2f} s/step eta {(self.steps - step) * rate / 60:.0f} min"
+        )
+
 
 def plot_curves(
     history: dict, path: Path, loss_terms: tuple[str, ...], val_terms: dict[str, str], val_axis: str, limits=None

@@ -14,7 +14,6 @@ and of the top 10, on the fused hand views and on the head view alone.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -28,7 +27,7 @@ from pcrgn.grasp.learned.loss import LOSS_TERMS, grasp_loss
 from pcrgn.grasp.learned.model import GraspNetConfig, GraspNetwork
 from pcrgn.grasp.learned.weights import load_weights, save_weights
 from pcrgn.sim.splits import split_seeds
-from pcrgn.training import Run, cosine_rate, plot_curves
+from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, plot_curves, start_state
 
 VAL_TERMS = {"top1": "top-1 label score", "top10": "top-10 mean", "head_top1": "top-1, head view only"}
 
@@ -107,24 +106,9 @@ def train(
     torch.manual_seed(config.seed)  # the initial weights
     network = GraspNetwork(config.model)
     optimiser = torch.optim.AdamW(network.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-    state = {"step": 0, "history": {"loss": [], "val": []}, "best": -1.0, "wall": 0.0}
-    checkpoint = run.folder / "checkpoint.pt"
-    if checkpoint.exists():
-        saved = torch.load(checkpoint, weights_only=False)
-        network.load_state_dict(saved["model"])
-        optimiser.load_state_dict(saved["optimiser"])
-        torch.set_rng_state(saved["torch_rng"])
-        state = saved["state"]
-        run.log(f"resumed at step {state['step']}")
-    else:
-        if init is not None:
-            start, _ = load_weights(init)
-            if start.config != network.config:
-                raise ValueError(f"{init} has another shape ({start.config}) than this run's ({network.config})")
-            network.load_state_dict(start.state_dict())
-            run.log(f"initialised from {init}")
-        run.log(f"training on {len(train_set)} pieces, validating on {len(val_set)}; config in config.json")
-    running = dict.fromkeys(LOSS_TERMS, 0.0)
+    what = f"on {len(train_set)} pieces, validating on {len(val_set)}"
+    state = start_state(run, network, optimiser, "best", init, load_weights, what)
+    losses = LossLog(LOSS_TERMS, config.log_every, config.steps)
     started = time.perf_counter() - state["wall"]
     while state["step"] < config.steps:
         step = state["step"]
@@ -134,25 +118,10 @@ def train(
         picks = rng.choice(len(train_set), size=min(config.batch_size, len(train_set)), replace=False)
         batch = collate([train_set.sample(int(i), config.model, rng, config.head_share) for i in picks])
         terms = grasp_loss(network, batch)
-        optimiser.zero_grad()
-        terms["total"].backward()
-        torch.nn.utils.clip_grad_norm_(network.parameters(), 10.0)
-        optimiser.step()
-        for k in LOSS_TERMS:
-            running[k] += float(terms[k].detach())
+        optimiser_step(network, optimiser, terms["total"])
         state["step"] = step = step + 1
         state["wall"] = time.perf_counter() - started
-        if step % config.log_every == 0 or step == config.steps:
-            n = config.log_every if step % config.log_every == 0 else step % config.log_every
-            means = {k: running[k] / n for k in LOSS_TERMS}
-            state["history"]["loss"].append({"step": step, **means})
-            running = dict.fromkeys(LOSS_TERMS, 0.0)
-            rate = state["wall"] / step
-            run.log(
-                f"step {step}/{config.steps} "
-                + " ".join(f"{k} {v:.4f}" for k, v in means.items())
-                + f" {rate:.2f} s/step eta {(config.steps - step) * rate / 60:.0f} min"
-            )
+        losses.add(run, state, terms)
         if step % config.eval_every == 0 or step == config.steps:
             metrics = validate(network, val_set, config.val_limit)
             state["history"]["val"].append({"step": step, **metrics})
@@ -163,14 +132,7 @@ def train(
                 run.log(f"best so far: saved best.pt (step {step})")
             plot_curves(state["history"], run.folder / "curves.png", LOSS_TERMS, VAL_TERMS, "label score (0..50)")
         if step % config.checkpoint_every == 0 or step == config.steps:
-            payload = {
-                "model": network.state_dict(),
-                "optimiser": optimiser.state_dict(),
-                "torch_rng": torch.get_rng_state(),
-                "state": state,
-            }
-            run.save("checkpoint.pt", payload)
-            (run.folder / "history.json").write_text(json.dumps(state["history"], indent=1))
+            run.checkpoint(network, optimiser, state)
     summary = {"steps": state["step"], "best_val_top1": state["best"], "wall_s": round(state["wall"], 1)}
     run.log(f"done: {summary}")
     return summary

@@ -8,7 +8,6 @@ validation mask AP so far), `history.json` and `curves.png`. The batch of step s
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -22,7 +21,7 @@ from pcrgn.perception.learned.loss import LossConfig, yolact_loss
 from pcrgn.perception.learned.model import Yolact, YolactConfig
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, PostprocessConfig, detect
 from pcrgn.perception.learned.weights import load_weights, save_weights
-from pcrgn.training import Run, cosine_rate
+from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, start_state
 from pcrgn.training import plot_curves as curves
 
 LOSS_TERMS = ("classes", "boxes", "masks", "semantic", "total")
@@ -98,24 +97,9 @@ def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConf
     torch.manual_seed(config.seed)  # the initial weights
     model = Yolact(config.model)
     optimiser = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-    state = {"step": 0, "history": {"loss": [], "val": []}, "best_ap": -1.0, "wall": 0.0}
-    checkpoint = run.folder / "checkpoint.pt"
-    if checkpoint.exists():
-        saved = torch.load(checkpoint, weights_only=False)
-        model.load_state_dict(saved["model"])
-        optimiser.load_state_dict(saved["optimiser"])
-        torch.set_rng_state(saved["torch_rng"])
-        state = saved["state"]
-        run.log(f"resumed at step {state['step']}")
-    else:
-        if init is not None:
-            start, _ = load_weights(init)
-            if start.config != model.config:
-                raise ValueError(f"{init} has another shape ({start.config}) than this run's model ({model.config})")
-            model.load_state_dict(start.state_dict())
-            run.log(f"initialised from {init}")
-        run.log(f"training {len(train_set)} images, validating on {len(val_set)}; config in config.json")
-    running = dict.fromkeys(LOSS_TERMS, 0.0)
+    what = f"{len(train_set)} images, validating on {len(val_set)}"
+    state = start_state(run, model, optimiser, "best_ap", init, load_weights, what)
+    losses = LossLog(LOSS_TERMS, config.log_every, config.steps)
     started = time.perf_counter() - state["wall"]
     while state["step"] < config.steps:
         step = state["step"]
@@ -124,26 +108,10 @@ def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConf
         images, targets = batch_for(train_set, config, step)
         generator = torch.Generator().manual_seed(config.seed * 1_000_003 + step)
         terms = yolact_loss(model(images), model.anchors, targets, config.loss, generator)
-        optimiser.zero_grad()
-        terms["total"].backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
-        optimiser.step()
-        for k in LOSS_TERMS:
-            running[k] += float(terms[k].detach())
+        optimiser_step(model, optimiser, terms["total"])
         state["step"] = step = step + 1
         state["wall"] = time.perf_counter() - started
-        if step % config.log_every == 0 or step == config.steps:
-            n = config.log_every if step % config.log_every == 0 else step % config.log_every
-            means = {k: running[k] / n for k in LOSS_TERMS}
-            state["history"]["loss"].append({"step": step, **means})
-            running = dict.fromkeys(LOSS_TERMS, 0.0)
-            rate = state["wall"] / step
-            run.log(
-                f"step {step}/{config.steps} "
-                + " ".join(f"{k} {v:.3f}" for k, v in means.items())
-                + f" lr {learning_rate(config, step - 1):.2e} {rate:.2f} s/step"
-                + f" eta {(config.steps - step) * rate / 60:.0f} min"
-            )
+        losses.add(run, state, terms, f" lr {learning_rate(config, step - 1):.2e}")
         if step % config.eval_every == 0 or step == config.steps:
             metrics = validate(model, val_set, config.val_limit)
             state["history"]["val"].append({"step": step, "ap": metrics["ap"], "ap50": metrics["ap50"]})
@@ -160,16 +128,7 @@ def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConf
                 run.log(f"best so far: saved best.pt (step {step})")
             plot_curves(state["history"], run.folder / "curves.png")
         if step % config.checkpoint_every == 0 or step == config.steps:
-            run.save(
-                "checkpoint.pt",
-                {
-                    "model": model.state_dict(),
-                    "optimiser": optimiser.state_dict(),
-                    "torch_rng": torch.get_rng_state(),
-                    "state": state,
-                },
-            )
-            (run.folder / "history.json").write_text(json.dumps(state["history"], indent=1))
+            run.checkpoint(model, optimiser, state)
     summary = {"steps": state["step"], "best_val_ap": state["best_ap"], "wall_s": round(state["wall"], 1)}
     run.log(f"done: {summary}")
     return summary
