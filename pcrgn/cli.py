@@ -87,7 +87,9 @@ def _pairs(split: str | None, seeds: str | None, episodes: int) -> list[tuple[in
 
 @app.command("eval")
 def eval_command(
-    agent: str = typer.Option(..., help="Agent name: oracle, baseline, ..."),
+    agent: str = typer.Option(
+        ..., help="oracle | baseline | pcrgn, an installed plug-in's name (pcrgn.agents), or module:Class."
+    ),
     track: str = typer.Option("easy", help="easy | normal | grasp | search."),
     split: str = typer.Option(None, help="Scene split: train | val | test."),
     seeds: str = typer.Option(None, help="Comma-separated scene seeds (instead of --split)."),
@@ -162,6 +164,63 @@ def eval_command(
     console = Console(width=max(Console().width, 140))
     console.print(table)
     console.print(summary)
+
+
+@app.command("serve")
+def serve_command(
+    split: str = typer.Option(None, help="Scene split: train | val | test."),
+    seeds: str = typer.Option(None, help="Comma-separated scene seeds (instead of --split)."),
+    episodes: int = typer.Option(1, min=1, help="Episodes per scene (episode seeds 0..N-1)."),
+    track: str = typer.Option("easy", help="easy | normal | grasp | search."),
+    clock: str = typer.Option("realtime", help="realtime (sim + client time) | sim (reproducible)."),
+    rules: str = typer.Option("mrgnc", help="mrgnc | physical."),
+    segmentation: bool = typer.Option(
+        None, "--segmentation/--no-segmentation", help="Allow ground-truth segmentation (default: the track's)."
+    ),
+    host: str = typer.Option("127.0.0.1", help="Address to listen on (the default accepts this machine only)."),
+    port: int = typer.Option(8080, min=0, max=65535, help="TCP port (0: any free port)."),
+    timeout: float = typer.Option(120.0, min=1.0, help="Seconds a client may stay silent before its episode fails."),
+    out: Path = typer.Option(Path("out/served.json"), help="Results JSON (resumed when it exists)."),
+) -> None:
+    """Serve the challenge's socket API (docs/mrgnc_socket.md): the episodes in order, one per client
+    connection, each scored and saved as `pcrgn eval` saves it."""
+    from pcrgn.bench import results
+    from pcrgn.bench.run import EvalConfig
+    from pcrgn.mrgnc.server import AGENT_NAME, listen, serve
+
+    pairs = _pairs(split, seeds, episodes)
+    writable_file(out)
+    try:
+        config = EvalConfig(AGENT_NAME, track, rules, clock, segmentation)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from None
+    try:
+        done = len(results.load(out, config.header()))
+    except ValueError as error:
+        raise bad("--out", str(error)) from None
+    try:
+        listener = listen(host, port)
+    except OSError as error:
+        raise bad("--port", f"cannot listen on {host}:{port} ({error.strerror or error})") from None
+
+    def report(episode: dict) -> None:
+        failure = f": {episode['failure']}" if episode["failure"] else ""
+        typer.echo(
+            f"scene {episode['scene_seed']} episode {episode['episode_seed']}: total {episode['total']:.1f} "
+            f"({episode['state']}{failure}); saved in {out}"
+        )
+
+    address = listener.getsockname()
+    typer.echo(f"serving {len(pairs) - done} episodes on {address[0]}:{address[1]}, one per connection (Ctrl-C stops)")
+    with listener:
+        try:
+            result = serve(listener, config, pairs, out, timeout, on_episode=report)
+        except KeyboardInterrupt:
+            saved = len(results.load(out, config.header()))
+            typer.echo(f"Interrupted: {saved} episodes saved in {out}; run the same command again to resume.", err=True)
+            raise typer.Exit(130) from None
+    aggregate = result["aggregate"]
+    typer.echo(f"mean total {aggregate['mean']:.1f} ± {aggregate['ci95']:.1f} over {aggregate['n']} episodes ({out})")
 
 
 REPLAYS_HELP = "Episodes per results file re-simulated for the replay's camera frames and grasps (0: none)."
@@ -484,6 +543,9 @@ def grasp_train(
     lr: float = typer.Option(1e-3, help="Peak learning rate (AdamW, warm-up then cosine)."),
     label: str = typer.Option("quality", help="Graspness targets: quality (eq. 3) | plain (GSNet's)."),
     head_share: float = typer.Option(0.25, help="Share of samples showing the head view alone."),
+    network_input: str = typer.Option(
+        "target", "--input", help="target (FPS of the segmented target, the paper's) | scene (GSNet's, the ablation)."
+    ),
     eval_every: int = typer.Option(500, help="Steps between validations."),
     val_limit: int = typer.Option(100, help="Val pieces scored at each validation."),
     threads: int = typer.Option(1, help="Torch CPU threads."),
@@ -507,7 +569,7 @@ def grasp_train(
             seed=seed,
             head_share=head_share,
             label=label,
-            model=GraspNetConfig(**grid),
+            model=GraspNetConfig(**grid, input=network_input),
         )
         summary = train(data, out, config, init)
     except (ValueError, FileNotFoundError) as error:

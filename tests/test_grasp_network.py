@@ -221,3 +221,26 @@ def test_detectors_side_by_side_are_scored_as_episodes_score_them(tiny_grasp_dat
     )
     with pytest.raises(ValueError, match="no finished pieces"):
         evaluate_detectors(data, {"analytic": AntipodalDetector()}, [99], limit=1)
+
+
+def test_scene_input_samples_target_and_scene_at_one_density(tiny_grasp_data):
+    """GSNet's input (the ablation): a 5 x 5 cm target patch at 1 mm among 20 x 20 cm of scene at
+    5 mm: at one density the target is about 100 of 1,700 cells, so it gets a small share of the
+    points; the paper's input gives it all of them. Scene points carry no label."""
+    from dataclasses import replace
+
+    from pcrgn.grasp.learned.data import network_input
+
+    grid = np.stack(np.meshgrid(np.arange(50), np.arange(50), indexing="ij"), axis=-1).reshape(-1, 2) * 0.001
+    target = np.c_[grid, np.zeros(len(grid))]
+    cells = np.stack(np.meshgrid(np.arange(40), np.arange(40), indexing="ij"), axis=-1).reshape(-1, 2) * 0.005
+    scene = np.c_[cells - 0.1, np.full(len(cells), -0.01)]
+    scene_net = replace(TINY_NET, input="scene")
+    share = np.mean(network_input(target, scene, scene_net, np.random.default_rng(0)) < len(target))
+    assert 0.02 < share < 0.12
+    assert np.all(network_input(target, scene, TINY_NET, np.random.default_rng(0)) < len(target))
+    data, *_ = tiny_grasp_data
+    cloud = GraspPieces(data, seeds=[0]).cloud(0, scene_net, np.random.default_rng(0), head=False, augment=False)
+    assert (cloud.label_index == -1).any() and (cloud.label_index >= 0).any()
+    with pytest.raises(ValueError, match="unknown network input"):
+        replace(TINY_NET, input="everything")

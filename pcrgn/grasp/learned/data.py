@@ -73,6 +73,23 @@ def input_points(points: np.ndarray, count: int, rng: np.random.Generator | None
     return chosen
 
 
+SCENE_VOXEL = 0.005
+"""m: in "scene" input the target is thinned to the scene points' voxel, so that both have one density."""
+
+
+def network_input(
+    target: np.ndarray, scene: np.ndarray, config: GraspNetConfig, rng: np.random.Generator
+) -> np.ndarray:
+    """Indices into [target; scene] of the network's N input points: FPS of the target's points
+    (`input` "target", the paper's), or a uniform random sample of the target and scene points
+    together at one density (`input` "scene", GSNet's sampling of the whole scene)."""
+    if config.input == "target" or len(scene) == 0:
+        return input_points(target, config.points, rng)
+    _, first = np.unique(np.floor(target / SCENE_VOXEL).astype(np.int64), axis=0, return_index=True)
+    pool = np.concatenate([np.sort(first), len(target) + np.arange(len(scene))])
+    return rng.choice(pool, config.points, replace=len(pool) < config.points)
+
+
 def prototype_views(grid: GraspGrid, rotation: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """(V,) the prototype grid view nearest each template view (world) for an instance at `rotation`,
     mapped by the instance -> prototype `scale`."""
@@ -162,13 +179,16 @@ class GraspPieces:
         collision, _ = layout.load_collision(self.root / meta["collision_file"])
         turn = rotation_z(rng.uniform(0, 2 * np.pi)) if augment else np.eye(3)
         head = head and len(piece["head_points"]) >= 20
-        points = piece["head_points"] if head else piece["points"]
-        label_index = piece["head_label_index"] if head else piece["label_index"]
+        target = piece["head_points"] if head else piece["points"]
+        scene = piece["head_scene_points"] if head else piece["scene_points"]
+        index = piece["head_label_index"] if head else piece["label_index"]
         per_label = piece["label_quality_graspness_scene" if self.label == "quality" else "label_graspness_scene"]
-        chosen = input_points(points, config.points, rng)
+        chosen = network_input(target, scene, config, rng)
+        points = np.concatenate([target, scene])[chosen]
+        label_index = np.where(chosen < len(target), index[np.minimum(chosen, len(target) - 1)], -1)
         return PieceCloud(
-            points=((points[chosen] - points[chosen].mean(axis=0)) @ turn.T).astype(np.float32),
-            label_index=label_index[chosen],
+            points=((points - points.mean(axis=0)) @ turn.T).astype(np.float32),
+            label_index=label_index.astype(np.int32),
             rotation=turn @ piece["object_pose"][:3, :3],
             scale=piece["scale"],
             labels=self.object_grid(meta["label_file"]),

@@ -25,6 +25,7 @@ from pcrgn.grasp.learned.sparse import DownConv3d, Norm, ResidualBlock, SparseTe
 
 INPUT_FEATURES = 2
 """Per point: 1 and the height above the centroid in decimetres (where gravity is)."""
+INPUTS = ("target", "scene")
 SCORE_SCALE = 50.0
 """The heads predict score / SCORE_SCALE: the benchmark's 0..50 on 0..1."""
 WIDTH_SCALE = 0.1
@@ -53,10 +54,15 @@ class GraspNetConfig:
     cylinder_max: float = 0.04
     """The crop along the approach x (m, behind and beyond the seed) and its radius, GSNet's."""
     cylinder_points: int = 16
+    input: str = "target"
+    """What the network is fed: "target", FPS of the segmented target's points (the paper's), or
+    "scene", GSNet's random sample of the target and the scene around it (the ablation)."""
 
     def __post_init__(self):
         if self.points < 8 or self.seeds < 1 or self.cylinder_points < 1 or len(self.widths) < 2:
             raise ValueError(f"GraspNetConfig out of range: {self}")
+        if self.input not in INPUTS:
+            raise ValueError(f"unknown network input {self.input!r}; known: {', '.join(INPUTS)}")
 
     def to_dict(self) -> dict:
         return asdict(self)

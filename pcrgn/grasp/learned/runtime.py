@@ -1,6 +1,7 @@
 """`LearnedGraspDetector`: the trained grasp network behind the `GraspDetector` interface.
 
-The target's fused cloud is sampled to the network's N points (FPS), centred, decoded into
+The target's fused cloud is sampled to the network's N points (FPS; or, for a network trained on
+GSNet's input, the target and scene together at random), centred, decoded into
 grasps (`decode.py`), moved back to the world, and filtered as the analytic detector's are
 (`detector.feasible`: no bottom-up approach, clear of the support, clear of the observed scene).
 With `rerank`, the best `rerank_top` survivors are scored again by the benchmark's metric on the
@@ -18,7 +19,7 @@ import torch
 from pcrgn.geometry.grasp_quality import grasp_scores
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.grasp.detector import GraspDetector, GraspRequest, feasible, observed_surface
-from pcrgn.grasp.learned.data import input_points
+from pcrgn.grasp.learned.data import network_input
 from pcrgn.grasp.learned.decode import decode, network_grid
 from pcrgn.grasp.learned.weights import load_weights
 
@@ -50,7 +51,8 @@ class LearnedGraspDetector(GraspDetector):
     def detect(self, request: GraspRequest, rng: np.random.Generator) -> tuple[GraspSet, np.ndarray]:
         if len(request.target) < MIN_POINTS:
             return GraspSet(np.zeros((0, 17))), np.zeros(0)
-        points = request.target[input_points(request.target, self.network.config.points, rng)]
+        chosen = network_input(request.target, request.scene, self.network.config, rng)
+        points = np.concatenate([request.target, request.scene])[chosen]
         centre = points.mean(axis=0)
         threads = torch.get_num_threads()
         torch.set_num_threads(self.threads)
