@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
+from pcrgn.agents import plugins
 from pcrgn.agents.base import Agent
 
 
@@ -33,11 +35,15 @@ DETECTOR_AGENTS = frozenset({"pcrgn"})
 
 
 def make_agent(name: str, segmenter: str | None = None, detector: str | None = None) -> Agent:
-    """A fresh agent by its registered name; `segmenter` and `detector` pick its modules where it has a choice."""
-    try:
+    """A fresh agent by its registered name, a plug-in's entry-point name or a `module:Class` spec
+    (`plugins.py`); `segmenter` and `detector` pick its modules where it has a choice."""
+    if name in AGENTS:
         factory = AGENTS[name]
-    except KeyError:
-        raise ValueError(f"unknown agent {name!r}; known: {', '.join(AGENTS)}") from None
+    elif plugins.is_plugin(name):
+        factory = functools.partial(plugins.make_plugin, name)
+    else:
+        known = ", ".join([*AGENTS, *plugins.entry_point_names()])
+        raise ValueError(f"unknown agent {name!r}; known: {known}, or a class as module:Class")
     choices = {"segmenter": (segmenter, SEGMENTER_AGENTS), "detector": (detector, DETECTOR_AGENTS)}
     options = {option: value for option, (value, _) in choices.items() if value is not None}
     for option in options:

@@ -70,6 +70,16 @@ class Client:
     def segmentation_allowed(self) -> bool:
         return self._episode.segmentation
 
+    @property
+    def state(self) -> str:
+        """The episode's state: START_NAV, START_GSP, START_NAV_GOAL, FINISHED or FAILED."""
+        return self._episode.log.state
+
+    @property
+    def failure(self) -> str | None:
+        """Why the episode failed, once it has (the referee's reason), else None."""
+        return self._episode.log.failure
+
     def time(self) -> float:
         """Elapsed episode time on the episode's clock (s)."""
         return self._episode.now()
