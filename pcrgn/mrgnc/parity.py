@@ -1,6 +1,6 @@
 """Socket-driven against in-process scores, episode for episode (sim clock).
 
-    python -m pcrgn.mrgnc.parity --split test --agents baseline,pcrgn --out benchmarks/results/mrgnc_parity.json
+    python -m pcrgn.mrgnc.parity --split test --agents baseline,pcrgn --out benchmarks/studies/mrgnc_parity.json
 
 Each agent runs every episode twice: in process (`run_episode`) and as a client of `pcrgn
 serve` over loopback (`client.drive`). The records must match in every field but the run's
