@@ -105,7 +105,9 @@ def eval_command(
         None, help="ground-truth | learned (agents with a choice; default: ground truth where the track allows it)."
     ),
     detector: str = typer.Option(
-        None, help="Grasp detector: analytic | learned | learned+rerank (agents with a choice; default: analytic)."
+        None,
+        help="Grasp detector: analytic | learned | learned+rerank, or NAME@WEIGHTS for other weights than the "
+        "shipped ones (agents with a choice; default: analytic).",
     ),
     workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),

@@ -220,3 +220,20 @@ def test_grasp_collect_refuses_bad_camera_sizes(camera: str, tmp_path) -> None:
 def test_grasp_eval_names_an_unknown_detector(tmp_path) -> None:
     line = _fails(["grasp", "eval", "--data", str(tmp_path), "--seeds", "0", "--detectors", "magic"])
     assert "unknown grasp detector 'magic'" in line
+
+
+def test_eval_checks_the_detector_weights_before_any_episode(tmp_path) -> None:
+    line = _fails(
+        [
+            "eval",
+            "--agent",
+            "pcrgn",
+            "--seeds",
+            "0",
+            "--detector",
+            f"learned@{tmp_path / 'no.pt'}",
+            "--out",
+            str(tmp_path / "r.json"),
+        ]
+    )
+    assert "grasp detector weights not found" in line

@@ -244,3 +244,17 @@ def test_scene_input_samples_target_and_scene_at_one_density(tiny_grasp_data):
     assert (cloud.label_index == -1).any() and (cloud.label_index >= 0).any()
     with pytest.raises(ValueError, match="unknown network input"):
         replace(TINY_NET, input="everything")
+
+
+def test_detector_specs_name_a_detector_and_optionally_its_weights(tmp_path):
+    from pcrgn.grasp.registry import check_detector, parse_detector
+
+    save_weights(tmp_path / "run.pt", GraspNetwork(TINY_NET))
+    assert parse_detector("learned") == ("learned", None)
+    assert parse_detector(f"learned+rerank@{tmp_path / 'run.pt'}") == ("learned+rerank", tmp_path / "run.pt")
+    detector = make_detector(f"learned+rerank@{tmp_path / 'run.pt'}")
+    assert detector.rerank and detector.network.config == TINY_NET
+    with pytest.raises(ValueError, match="no weights"):
+        check_detector("analytic@x.pt")
+    with pytest.raises(WeightsError, match="not found"):
+        make_detector(f"learned@{tmp_path / 'missing.pt'}")

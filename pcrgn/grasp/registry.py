@@ -1,4 +1,8 @@
-"""Grasp detectors by name, in one place (`--detector`)."""
+"""Grasp detectors by name, in one place (`--detector`).
+
+A detector spec is a registered name, or `name@WEIGHTS` for a learned detector with other weights
+than the shipped ones (a training run's best.pt, say), so that results files record exactly
+which network grasped."""
 
 from __future__ import annotations
 
@@ -30,19 +34,29 @@ DETECTORS: dict[str, Callable[[Path | None], GraspDetector]] = {
 """Each takes the weights file of the learned ones (None: the shipped weights; the analytic detector has none)."""
 
 
-def check_detector(name: str) -> str:
+def parse_detector(spec: str) -> tuple[str, Path | None]:
+    """(registered name, weights or None) of a detector spec; ValueError for an unknown name."""
+    name, _, weights = spec.partition("@")
     if name not in DETECTORS:
-        raise ValueError(f"unknown grasp detector {name!r}; known: {', '.join(DETECTORS)}")
-    return name
+        raise ValueError(f"unknown grasp detector {name!r}; known: {', '.join(DETECTORS)} (or NAME@WEIGHTS)")
+    if weights and name == "analytic":
+        raise ValueError("the analytic detector has no weights")
+    return name, Path(weights) if weights else None
+
+
+def check_detector(spec: str) -> str:
+    parse_detector(spec)
+    return spec
 
 
 def make_detector(name: str, weights: Path | None = None) -> GraspDetector:
-    """A fresh detector by its registered name."""
-    return DETECTORS[check_detector(name)](weights)
+    """A fresh detector by its spec (a name, or name@WEIGHTS) or by name and weights."""
+    name, in_spec = parse_detector(name)
+    return DETECTORS[name](weights or in_spec)
 
 
 @cache
-def shared_detector(name: str) -> GraspDetector:
-    """One detector of each name per process (the learned one loads its network once; detectors keep
+def shared_detector(spec: str) -> GraspDetector:
+    """One detector of each spec per process (the learned one loads its network once; detectors keep
     no state between requests)."""
-    return make_detector(name)
+    return make_detector(spec)
