@@ -85,17 +85,16 @@ def evaluate_detectors(
 def summarise(rows: list[dict], names: list[str]) -> dict:
     """Mean score, share of zero scores and median seconds per detector and view; time ratios to the first."""
     out = {}
-    for name in names:
-        for view in VIEWS:
-            cells = [r[f"{name}/{view}"] for r in rows]
-            scores = np.array([c["score"] for c in cells])
+    for view in VIEWS:
+        cells = {name: [r[f"{name}/{view}"] for r in rows] for name in names}
+        base = float(np.median([c["seconds"] for c in cells[names[0]]]))
+        for name, column in cells.items():
+            scores = np.array([c["score"] for c in column])
+            median = float(np.median([c["seconds"] for c in column]))
             out[f"{name}/{view}"] = {
                 "mean_score": float(scores.mean()),
                 "zero_share": float(np.mean(scores == 0)),
-                "median_seconds": float(np.median([c["seconds"] for c in cells])),
+                "median_seconds": median,
+                f"time_ratio_to_{names[0]}": median / base if base > 0 else None,
             }
-    reference = names[0]
-    for key, cell in out.items():
-        base = out[f"{reference}/{key.split('/')[1]}"]["median_seconds"]
-        cell["time_ratio_to_" + reference] = cell["median_seconds"] / base if base > 0 else None
     return out
