@@ -1,6 +1,6 @@
 """One way to run many independent jobs: in this process, or on Ray (local or a cluster).
 
-The evaluator, both data collectors and the grasp labeller share it. Jobs are yielded as they
+The evaluator, both data collectors and the grasp labeller share it, and its progress bar. Jobs are yielded as they
 finish, so callers can save each result at once and resume after an interruption.
 """
 
@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 
 def in_process(workers: int, address: str | None) -> bool:
@@ -40,3 +42,16 @@ def run_jobs(
             yield ray.get(done[0])
     finally:
         ray.shutdown()
+
+
+def job_progress(title: str, detail: str) -> Progress:
+    """The drivers' progress bar: `title`, the bar, jobs done of all, `detail` (a format string of
+    the task's fields, e.g. "{task.fields[images]} images"), time elapsed and time left."""
+    return Progress(
+        TextColumn(title),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(detail),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )

@@ -9,18 +9,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-
 from pcrgn.bench import results
 from pcrgn.bench.run import EvalConfig, run_episode
-from pcrgn.parallel import in_process, run_jobs
+from pcrgn.parallel import in_process, job_progress, run_jobs
 
 _WORLD = None
 
@@ -51,15 +42,7 @@ def evaluate(
     # On Ray, episodes of one scene go together so that a worker reuses its built house.
     order = pending if in_process(workers, address) else sorted(pending)
     stream = run_jobs(_episode_in_worker, [(config, s, e) for s, e in order], workers, address)
-    columns = (
-        TextColumn(f"{config.agent} {config.track}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("mean {task.fields[mean]:.1f}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns) as progress:
+    with job_progress(f"{config.agent} {config.track}", "mean {task.fields[mean]:.1f}") as progress:
         bar = progress.add_task("episodes", total=len(pending), mean=results.aggregate(episodes)["mean"])
         for episode in stream:
             episodes.append(episode)

@@ -40,7 +40,7 @@ from pcrgn.grasp.labels.sharing import (
     load_prototypes,
     save_prototypes,
 )
-from pcrgn.parallel import run_jobs
+from pcrgn.parallel import job_progress, run_jobs
 from pcrgn.sim.splits import split_seeds
 
 PIECES_PER_OBJECT = 4
@@ -301,33 +301,17 @@ def collect(
     on_scene: Callable[[dict], None] | None = None,
 ) -> dict:
     """Collect the pieces of `seeds` not yet finished in `out`; write and return the stats."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
     config = config or CollectConfig()
     out = Path(out)
     seeds = list(dict.fromkeys(int(s) for s in seeds))
     start = time.perf_counter()
     prototypes_for(out, config.per_category)
     stream = run_jobs(collect_scene, [(seed, Path(out).resolve(), config) for seed in seeds], workers, address)
-    columns = (
-        TextColumn("grasp collect"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn(
-            "{task.fields[pieces]} pieces, {task.fields[skipped]} done before, {task.fields[missed]} unreachable"
-        ),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-    )
     summaries = []
-    with Progress(*columns) as progress:
+    with job_progress(
+        "grasp collect",
+        "{task.fields[pieces]} pieces, {task.fields[skipped]} done before, {task.fields[missed]} unreachable",
+    ) as progress:
         bar = progress.add_task("scenes", total=len(seeds), pieces=0, skipped=0, missed=0)
         for summary in stream:
             summaries.append(summary)

@@ -11,19 +11,10 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-
 from pcrgn.grasp.labels import cache
 from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings
 from pcrgn.grasp.labels.sharing import PER_CATEGORY, choose_prototypes, instances_of, save_prototypes
-from pcrgn.parallel import run_jobs
+from pcrgn.parallel import job_progress, run_jobs
 
 PROTOTYPES_FILE = "prototypes.json"
 
@@ -75,16 +66,10 @@ def generate(
     start = time.perf_counter()
     folder = Path(directory).resolve()
     stream = run_jobs(labels_for, [(c, s, folder, settings) for c, s in jobs], workers, address)
-    columns = (
-        TextColumn("grasp labels"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[cached]} cached, {task.fields[scored]:,} grasps scored"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-    )
     summaries = []
-    with Progress(*columns) as progress:
+    with job_progress(
+        "grasp labels", "{task.fields[cached]} cached, {task.fields[scored]:,} grasps scored"
+    ) as progress:
         bar = progress.add_task("models", total=len(jobs), cached=0, scored=0)
         for summary in stream:
             summaries.append(summary)

@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pcrgn.parallel import run_jobs
+from pcrgn.parallel import job_progress, run_jobs
 from pcrgn.perception.learned import coco
 from pcrgn.perception.learned.categories import NETWORK_SCALE
 from pcrgn.perception.learned.image import downsample_labels, downsample_rgb
@@ -205,30 +205,13 @@ def collect(
     on_scene: Callable[[dict], None] | None = None,
 ) -> dict:
     """Collect the scenes not yet done in `out`, merge all shards, write and return the stats."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
     config = config or CollectConfig()
     out = Path(out)
     seeds = list(dict.fromkeys(int(s) for s in seeds))
     pending = [seed for seed in seeds if not _finished(out, seed, config)]
     start = time.perf_counter()
     stream = run_jobs(collect_scene, [(seed, out.resolve(), config) for seed in pending], workers, address)
-    columns = (
-        TextColumn("seg collect"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[images]} images"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns) as progress:
+    with job_progress("seg collect", "{task.fields[images]} images") as progress:
         bar = progress.add_task("scenes", total=len(pending), images=0)
         images = 0
         for summary in stream:
