@@ -17,30 +17,15 @@ from pcrgn.grasp.labels.driver import labels_for, object_model
 from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings, fibonacci_views, grid_rotations
 from pcrgn.grasp.labels.score import LabelDriftError, ObjectLabels, label_object, min_max
 from pcrgn.grasp.labels.sharing import Instance, assign, choose_prototypes
+from tests.test_grasp_metric_cases import box_surface, cells
 
 MM = 0.001
 GRID = GraspGrid()
 
 
-def cells(n: int) -> np.ndarray:
-    return (np.arange(n) + 0.5) * MM - n * MM / 2
-
-
 def box_model(size) -> ObjectModelPoints:
     """Origin-centred box, 1 mm cell centres on each face, exact outward normals."""
-    half = np.asarray(size, dtype=float) / 2
-    points, normals = [], []
-    for axis in range(3):
-        u, v = [k for k in range(3) if k != axis]
-        gu, gv = (g.ravel() for g in np.meshgrid(cells(round(2 * half[u] / MM)), cells(round(2 * half[v] / MM))))
-        for sign in (1.0, -1.0):
-            p = np.zeros((len(gu), 3))
-            p[:, u], p[:, v], p[:, axis] = gu, gv, sign * half[axis]
-            n = np.zeros_like(p)
-            n[:, axis] = sign
-            points.append(p)
-            normals.append(n)
-    return ObjectModelPoints(np.vstack(points), np.vstack(normals))
+    return ObjectModelPoints(*box_surface(size))
 
 
 def cylinder_model(radius: float, height: float) -> ObjectModelPoints:
