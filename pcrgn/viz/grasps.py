@@ -94,18 +94,7 @@ def save_grasp_view(
         ax.scatter(*shown.T, s=1, c="#5a8f5a", alpha=0.6)
         for index, line in enumerate(gripper_lines(grasps)):
             ax.plot(*line.T, color=colours[index // 2], lw=2)
-        ax.set_box_aspect((1, 1, 1))
-        for axis, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
-            axis(c - half, c + half)
-        ax.view_init(elev=elev, azim=azim)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.tick_params(labelsize=7)
-        if elev > 80:  # from the top, the height axis collapses into one unreadable stack of labels
-            ax.set_zticks([])
-            ax.set_title("from above", fontsize=9)
-        else:
-            ax.set_zlabel("z (m)")
+        frame_view(ax, centre, half, elev, azim)
     fig.suptitle(f"{title} ({len(grasps)} distinct by pose)")
     fig.tight_layout(rect=(0, 0, 0.93, 1))
     bar = fig.colorbar(scale, ax=axes, fraction=0.025, pad=0.04)
@@ -114,3 +103,19 @@ def save_grasp_view(
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def frame_view(ax, centre: np.ndarray, half: float, elev: float, azim: float) -> None:
+    """A 3-D axis on the cube of half-side `half` around `centre`, seen from (elev, azim), in metres."""
+    ax.set_box_aspect((1, 1, 1))
+    for axis, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
+        axis(c - half, c + half)
+    ax.view_init(elev=elev, azim=azim)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.tick_params(labelsize=7)
+    if elev > 80:  # from the top, the height axis collapses into one unreadable stack of labels
+        ax.set_zticks([])
+        ax.set_title("from above", fontsize=9)
+    else:
+        ax.set_zlabel("z (m)")

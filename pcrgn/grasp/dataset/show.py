@@ -15,7 +15,7 @@ from pcrgn.grasp.dataset.transfer import LabelledModel, placed_grasps
 from pcrgn.grasp.labels import cache
 from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings
 from pcrgn.grasp.labels.sharing import Assignment
-from pcrgn.viz.grasps import gripper_lines
+from pcrgn.viz.grasps import frame_view, gripper_lines
 
 
 def piece_grasps(root: Path, piece: layout.Piece, count: int, rng: np.random.Generator):
@@ -66,18 +66,7 @@ def save_piece_view(root: Path, directory: Path, out: Path, count: int = 30, see
         if grasps is not None:
             for index, line in enumerate(gripper_lines(grasps)):
                 ax.plot(*line.T, color=colours[index // 2], lw=1.6)
-        ax.set_box_aspect((1, 1, 1))
-        for axis, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
-            axis(c - half, c + half)
-        ax.view_init(elev=elev, azim=azim)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.tick_params(labelsize=7)
-        if elev > 80:
-            ax.set_zticks([])
-            ax.set_title("from above", fontsize=9)
-        else:
-            ax.set_zlabel("z (m)")
+        frame_view(ax, centre, half, elev, azim)
     fig.colorbar(shown, ax=fig.axes, shrink=0.6, label="quality-graspness (eq. 3, with scene collisions)")
     meta = piece.meta
     fig.suptitle(
