@@ -97,13 +97,19 @@ def load(path: Path) -> ObjectLabels:
     return ObjectLabels(meta=meta, **arrays)
 
 
-def stored_key(path: Path) -> str | None:
-    """The key a label file was made under, None when there is no readable file."""
+def stored_meta(path: Path) -> dict | None:
+    """A label file's meta without its arrays, None when there is no readable file."""
     try:
         with np.load(Path(path), allow_pickle=False) as data:
-            return json.loads(str(data["meta"])).get("key")
+            return json.loads(str(data["meta"]))
     except (OSError, ValueError, KeyError):
         return None
+
+
+def stored_key(path: Path) -> str | None:
+    """The key a label file was made under, None when there is no readable file."""
+    meta = stored_meta(path)
+    return None if meta is None else meta.get("key")
 
 
 def load_if_current(path: Path, key: str) -> ObjectLabels | None:

@@ -145,8 +145,10 @@ class GraspPieces:
         self.pieces = [p for p in layout.list_pieces(self.root) if int(p.parent.name.split("_")[1]) in wanted]
         if not self.pieces:
             raise ValueError(f"no finished pieces of {split or seeds} in {self.root}; run `pcrgn grasp collect` first")
-        first = cache.load(self.root / layout.piece_meta(self.pieces[0])["label_file"])
-        self.settings = LabelSettings.from_json(first.meta["settings"])
+        first = cache.stored_meta(self.root / layout.piece_meta(self.pieces[0])["label_file"])
+        if first is None:
+            raise ValueError(f"{self.pieces[0]}'s label file is missing or unreadable in {self.root}")
+        self.settings = LabelSettings.from_json(first["settings"])
         self.grid = GraspGrid(self.settings)
         self._objects: OrderedDict[str, ObjectGrid] = OrderedDict()
         self._cached_objects = cached_objects
@@ -240,13 +242,3 @@ class GraspPieces:
 
 def collate(samples: list[dict[str, np.ndarray]]) -> dict[str, torch.Tensor]:
     return {k: torch.from_numpy(np.stack([s[k] for s in samples])) for k in samples[0]}
-
-
-def describe(pieces: GraspPieces) -> dict:
-    """Counts for a run's log: pieces, houses, categories."""
-    metas = [layout.piece_meta(p) for p in pieces.pieces[:: max(1, len(pieces) // 200)]]
-    return {
-        "pieces": len(pieces),
-        "houses": len({p.parent.name for p in pieces.pieces}),
-        "categories_sampled": len({m["category"] for m in metas}),
-    }
