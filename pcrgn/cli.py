@@ -495,6 +495,9 @@ def grasp_collect(
     pieces: int = typer.Option(4, help="Pieces (approaches) per target object."),
     categories: str = typer.Option(None, help="Comma-separated target categories (default: all)."),
     objects_per_scene: int = typer.Option(None, help="At most this many targets per house (default: all)."),
+    min_per_category: int = typer.Option(
+        None, help="Collect a category only in the first houses that plan this many of its pieces (default: all)."
+    ),
     camera: str = typer.Option("640x480", help="Camera size WxH."),
     workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
@@ -507,7 +510,9 @@ def grasp_collect(
     width, height = _camera_size(camera)
     try:
         wanted = tuple(c.strip() for c in categories.split(",")) if categories else None
-        config = CollectConfig(pieces, wanted, objects_per_scene, (width, height))
+        config = CollectConfig(
+            pieces, wanted, objects_per_scene, (width, height), min_pieces_per_category=min_per_category
+        )
         stats = collect(scenes, out, config, workers, address)
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None

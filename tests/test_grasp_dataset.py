@@ -14,11 +14,13 @@ from pcrgn.agents import pcrgn_agent
 from pcrgn.cli import app
 from pcrgn.geometry.grasp_quality import ObjectModelPoints
 from pcrgn.grasp.dataset import capture, layout
-from pcrgn.grasp.dataset.collect import CollectConfig, collect
+from pcrgn.grasp.dataset.collect import CollectConfig, collect, quota_plan
 from pcrgn.grasp.dataset.transfer import LabelledModel, _box_surface, placed_grasps, scene_collision, transfer
 from pcrgn.grasp.labels.grid import GraspGrid
 from pcrgn.grasp.labels.score import label_object
 from pcrgn.grasp.labels.sharing import Assignment
+from pcrgn.sim.assets.objects import CATEGORIES
+from pcrgn.sim.house import house
 from tests.conftest import TINY_LABELS
 from tests.test_grasp_labels import SMALL_BOX, box_model, nearest
 
@@ -141,6 +143,26 @@ def test_collection_resumes_and_refuses_other_settings(tiny_grasp_data):
     )
     with pytest.raises(ValueError, match="use another --out"):
         collect([0], out, other)
+
+
+def test_quota_plan_drops_a_category_once_its_pieces_are_planned():
+    first = [o.category for o in house(0).objects]
+    full = first[0]
+    n = first.count(full)
+    # 3 pieces per target: house 0 plans 3 n of `full`, exactly the quota, so house 1 skips it;
+    # a category house 0 lacks is still wanted in house 1.
+    plan = quota_plan([0, 1], CollectConfig(pieces_per_object=3, min_pieces_per_category=3 * n))
+    assert plan[0] == CATEGORIES
+    assert full not in plan[1]
+    absent = [c for c in CATEGORIES if c not in first]
+    assert set(absent) <= set(plan[1])
+    # one piece short of the quota: still open in house 1
+    assert full in quota_plan([0, 1], CollectConfig(pieces_per_object=3, min_pieces_per_category=3 * n + 1))[1]
+    # only the first target per house counts under objects_per_scene
+    capped = quota_plan([0, 1], CollectConfig(pieces_per_object=3, objects_per_scene=1, min_pieces_per_category=3))
+    assert full not in capped[1] and set(capped[1]) == set(CATEGORIES) - {full}
+    with pytest.raises(ValueError, match="at least 1"):
+        CollectConfig(min_pieces_per_category=0)
 
 
 def test_cli_show_and_collect_arguments(tiny_grasp_data, tmp_path):

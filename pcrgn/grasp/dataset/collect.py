@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -67,10 +67,15 @@ class CollectConfig:
     """The object labels' settings."""
     per_category: int = PER_CATEGORY
     """Prototypes per category, when DIR/grasp_label has no prototypes.json yet."""
+    min_pieces_per_category: int | None = None
+    """Visit a category's targets only in the first houses (in seed order) whose targets plan this
+    many of its pieces; later houses skip it (None: every house, every category)."""
 
     def __post_init__(self) -> None:
         if self.pieces_per_object < 1:
             raise ValueError(f"pieces_per_object must be at least 1, got {self.pieces_per_object}")
+        if self.min_pieces_per_category is not None and self.min_pieces_per_category < 1:
+            raise ValueError(f"min_pieces_per_category must be at least 1, got {self.min_pieces_per_category}")
         if self.objects_per_scene is not None and self.objects_per_scene < 1:
             raise ValueError(f"objects_per_scene must be at least 1, got {self.objects_per_scene}")
         if self.categories is not None:
@@ -269,6 +274,30 @@ def _collision(out, seed, index, model, assignment, rotation, position, key, wor
 
 
 # ----- many scenes --------------------------------------------------------------------------------
+def quota_plan(seeds: list[int], config: CollectConfig) -> dict[int, tuple[str, ...]]:
+    """Per house, the categories whose targets it collects under `min_pieces_per_category`.
+
+    Walking the houses in the given order, a category stays in while the pieces planned for it so
+    far (its targets in earlier houses times `pieces_per_object`) are fewer than the quota, so each
+    category visits just the houses it needs. Planned, not finished: an unreachable approach
+    (about 5% of them) is not replaced, so ask a little over the count wanted.
+    """
+    from pcrgn.sim.assets.objects import CATEGORIES
+    from pcrgn.sim.house import house
+
+    quota = config.min_pieces_per_category
+    wanted = config.categories or CATEGORIES
+    planned = dict.fromkeys(wanted, 0)
+    plan = {}
+    for seed in seeds:
+        open_now = tuple(c for c in wanted if quota is None or planned[c] < quota)
+        found = [o.category for o in house(int(seed)).objects if o.category in open_now]
+        for category in found[: config.objects_per_scene] if config.objects_per_scene else found:
+            planned[category] += config.pieces_per_object
+        plan[seed] = open_now
+    return plan
+
+
 def dataset_stats(out: Path, sample: int = 20) -> dict:
     """Pieces per category over every finished piece, and the load time of a sample of them."""
     pieces = layout.list_pieces(out)
@@ -306,7 +335,13 @@ def collect(
     seeds = list(dict.fromkeys(int(s) for s in seeds))
     start = time.perf_counter()
     prototypes_for(out, config.per_category)
-    stream = run_jobs(collect_scene, [(seed, Path(out).resolve(), config) for seed in seeds], workers, address)
+    if config.min_pieces_per_category is not None:
+        plan = quota_plan(seeds, config)
+        seeds = [seed for seed in seeds if plan[seed]]
+        jobs = [(seed, out.resolve(), replace(config, categories=plan[seed])) for seed in seeds]
+    else:
+        jobs = [(seed, out.resolve(), config) for seed in seeds]
+    stream = run_jobs(collect_scene, jobs, workers, address)
     summaries = []
     with job_progress(
         "grasp collect",
