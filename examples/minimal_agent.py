@@ -15,9 +15,9 @@ import numpy as np
 
 from pcrgn.agents.base import Agent
 from pcrgn.agents.baseline import top_down_grasps
-from pcrgn.agents.navigation import cell_centres, closest_pose, facing, near_point
 from pcrgn.bench.protocol import Client
 from pcrgn.perception.clouds import masked_cloud
+from pcrgn.sim.navigation import cell_centres, closest_pose, facing, near_point
 
 PANS = (-2.4, -1.6, -0.8, 0.0, 0.8, 1.6, 2.4)
 TILT = 0.5

@@ -14,9 +14,9 @@ from pcrgn.agents import make_agent
 from pcrgn.agents.base import Agent
 from pcrgn.agents.plugins import spec_of
 from pcrgn.bench import results
-from pcrgn.bench.evaluate import evaluate as evaluate_pairs
-from pcrgn.bench.run import EvalConfig
 from pcrgn.parallel import in_process
+from pcrgn.runner.evaluate import evaluate as evaluate_pairs
+from pcrgn.runner.run import EvalConfig
 from pcrgn.sim.house.generate import validate_seed
 from pcrgn.sim.splits import split_seeds
 

@@ -49,7 +49,7 @@ def scene_show(
     height: int = typer.Option(480, min=16, max=4096, help="Camera image height (px)."),
 ) -> None:
     """Write a top-down map and the head and hand camera views from the start pose."""
-    from pcrgn.sim.show import show_scene
+    from pcrgn.viz.scene import show_scene
 
     writable_folder(out)
     try:
@@ -118,9 +118,9 @@ def eval_command(
     from rich.table import Table
 
     from pcrgn.bench import results
-    from pcrgn.bench.evaluate import evaluate
-    from pcrgn.bench.report import COLUMNS, summary_rows
-    from pcrgn.bench.run import EvalConfig
+    from pcrgn.runner.evaluate import evaluate
+    from pcrgn.runner.report import COLUMNS, summary_rows
+    from pcrgn.runner.run import EvalConfig
 
     pairs = _pairs(split, seeds, episodes)
     writable_file(out)
@@ -187,8 +187,8 @@ def serve_command(
     """Serve the challenge's socket API (docs/mrgnc_socket.md): the episodes in order, one per client
     connection, each scored and saved as `pcrgn eval` saves it."""
     from pcrgn.bench import results
-    from pcrgn.bench.run import EvalConfig
     from pcrgn.mrgnc.server import AGENT_NAME, listen, serve
+    from pcrgn.runner.run import EvalConfig
 
     pairs = _pairs(split, seeds, episodes)
     writable_file(out)
@@ -237,7 +237,7 @@ def report_command(
 ) -> None:
     """Compare results files: a table, score distributions, time-to-find, trajectories, and the
     replay page (OUT/index.html)."""
-    from pcrgn.bench.report import markdown_table, write_report
+    from pcrgn.runner.report import markdown_table, write_report
 
     files = _read_results(results_files)
     path = write_report(results_files, writable_folder(out), trajectories, replays)
@@ -253,7 +253,7 @@ def view_command(
     port: int = typer.Option(8000, min=0, max=65535, help="Port on 127.0.0.1 (0: any free port)."),
 ) -> None:
     """Write the replay page of these results and serve it on localhost until Ctrl-C."""
-    from pcrgn.bench.report import write_report
+    from pcrgn.runner.report import write_report
     from pcrgn.viz.replay import local_server
 
     _read_results(results_files)

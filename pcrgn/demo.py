@@ -12,10 +12,10 @@ from pathlib import Path
 import imageio.v2 as imageio
 
 from pcrgn.agents.pcrgn_agent import PcrgnAgent
-from pcrgn.bench.recording import Capture, record_episode
 from pcrgn.bench.results import stage_at, stage_times
-from pcrgn.bench.run import EvalConfig
 from pcrgn.geometry.frame import Frame
+from pcrgn.runner.recording import Capture, record_episode
+from pcrgn.runner.run import EvalConfig
 from pcrgn.sim.world import World
 from pcrgn.viz.frames import captioned, frame_picture, save_frame_strip
 from pcrgn.viz.grasps import save_grasp_view

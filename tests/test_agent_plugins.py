@@ -16,8 +16,8 @@ import pcrgn
 from pcrgn.agents import make_agent, plugins
 from pcrgn.agents.base import Agent
 from pcrgn.bench import results
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.cli import app
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.world import World
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,9 +6,9 @@ import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
-from pcrgn.bench import evaluate as evaluate_module
 from pcrgn.bench import results
 from pcrgn.cli import app
+from pcrgn.runner import evaluate as evaluate_module
 
 
 def test_scene_show_writes_the_map_and_both_camera_views(tmp_path) -> None:

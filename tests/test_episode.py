@@ -7,7 +7,6 @@ import time
 import numpy as np
 import pytest
 
-from pcrgn.agents.navigation import closest_pose, near_point, near_rectangle
 from pcrgn.bench.episode import (
     FAILED,
     FINISHED,
@@ -26,6 +25,7 @@ from pcrgn.geometry.grasp_quality import (
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import invert_pose
 from pcrgn.grasp.antipodal import antipodal_grasps
+from pcrgn.sim.navigation import closest_pose, near_point, near_rectangle
 from pcrgn.sim.world import World
 
 

@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 
 from pcrgn.agents.base import Agent
-from pcrgn.agents.navigation import closest_pose, near_point, near_rectangle
 from pcrgn.bench.episode import (
     FAILED,
     FINISHED,
@@ -32,12 +31,13 @@ from pcrgn.bench.episode import (
 )
 from pcrgn.bench.protocol import Client
 from pcrgn.bench.rules import Rules
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.bench.tasks import Task, make_task
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.grasp.antipodal import antipodal_grasps
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.house import house
+from pcrgn.sim.navigation import closest_pose, near_point, near_rectangle
 from pcrgn.sim.planner import UnreachableGoal, plan_path
 from pcrgn.sim.sensors import SegmentationRefused
 from pcrgn.sim.world import World

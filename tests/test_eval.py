@@ -9,10 +9,10 @@ from typer.testing import CliRunner
 
 from pcrgn import agents
 from pcrgn.agents.base import Agent
-from pcrgn.bench.evaluate import evaluate
 from pcrgn.bench.results import aggregate
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.cli import app
+from pcrgn.runner.evaluate import evaluate
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.world import World
 
 VOLATILE = ("compute_s", "wall_s")

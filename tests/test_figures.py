@@ -14,8 +14,8 @@ from PIL import Image
 
 from pcrgn.bench import results
 from pcrgn.bench.results import stage_at, stage_times
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.geometry.grasps import GraspSet
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.house import house
 from pcrgn.sim.sensors import MAX_DEPTH
 from pcrgn.viz.frames import NO_READING, captioned, depth_colours

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pcrgn.bench.lift_study import BANDS, band_of, lift_study, markdown
+from pcrgn.grasp.lift_study import BANDS, band_of, lift_study, markdown
 
 
 def _strip(records: list[dict]) -> list[dict]:

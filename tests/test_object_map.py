@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pcrgn.agents.navigation import closest_pose, facing, near_point
 from pcrgn.perception.object_map import ObjectMap
 from pcrgn.perception.pipeline import Perception
 from pcrgn.perception.segmenter import GroundTruthSegmenter
+from pcrgn.sim.navigation import closest_pose, facing, near_point
 from pcrgn.sim.world import World
 
 

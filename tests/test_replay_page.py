@@ -14,10 +14,10 @@ import pytest
 from typer.testing import CliRunner
 
 from pcrgn.bench import results
-from pcrgn.bench.replay import path_times
-from pcrgn.bench.report import write_report
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.cli import app
+from pcrgn.runner.replay import path_times
+from pcrgn.runner.report import write_report
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.viz.replay import PLACEHOLDER, local_server
 from tests.browser import Browser, find_chromium
 

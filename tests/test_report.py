@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from PIL import Image
 
-from pcrgn.bench.report import category_tables, markdown_table, plot_scores, plot_time_to_find, run_folder, variant
+from pcrgn.runner.report import category_tables, markdown_table, plot_scores, plot_time_to_find, run_folder, variant
 
 
 def _results(agent: str, track: str, rules: str = "mrgnc", clock: str = "sim", segmentation: bool = True) -> dict:

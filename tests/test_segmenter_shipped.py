@@ -8,7 +8,6 @@ import json
 import numpy as np
 import pytest
 
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.geometry.frame import Frame
 from pcrgn.perception.learned.categories import OBJECT_IDS, SEG_CATEGORIES
@@ -17,6 +16,7 @@ from pcrgn.perception.learned.collect import iter_scene_views
 from pcrgn.perception.learned.runtime import LearnedSegmenter
 from pcrgn.perception.learned.weights import SHIPPED, check_manifest, manifest_path
 from pcrgn.perception.registry import shared_segmenter
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.world import World
 
 GOLDEN_SCENE, GOLDEN_VIEWS = 64, tuple(range(0, 50, 5))

@@ -15,12 +15,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pcrgn.agents.base import Agent
-from pcrgn.agents.navigation import cell_centres, closest_pose, facing, near_point
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import make_pose
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.segmenter import GroundTruthSegmenter
+from pcrgn.sim.navigation import cell_centres, closest_pose, facing, near_point
 from pcrgn.sim.planner import UnreachableGoal
 from pcrgn.sim.robot import ReachError
 

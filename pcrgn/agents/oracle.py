@@ -12,12 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 from pcrgn.agents.base import Agent
-from pcrgn.agents.navigation import closest_pose, facing, near_point, near_rectangle
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
 from pcrgn.geometry.transforms import transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
 from pcrgn.grasp.physical import physical_tiers
+from pcrgn.sim.navigation import closest_pose, facing, near_point, near_rectangle
 from pcrgn.sim.robot import base_pose, grasps_within_reach
 
 MARGIN = 0.1

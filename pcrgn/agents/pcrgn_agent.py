@@ -18,7 +18,6 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pcrgn.agents.base import Agent
-from pcrgn.agents.navigation import cell_centres, closest_pose, facing
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.transforms import make_pose
@@ -40,6 +39,7 @@ from pcrgn.perception.registry import check_segmenter, shared_segmenter
 from pcrgn.perception.segmenter import Detection, Segmenter
 from pcrgn.search.priors import load_priors
 from pcrgn.search.rspc import RSPC, approach_pose
+from pcrgn.sim.navigation import cell_centres, closest_pose, facing
 from pcrgn.sim.planner import UnreachableGoal
 from pcrgn.sim.robot import ReachError, base_pose, grasps_within_reach
 

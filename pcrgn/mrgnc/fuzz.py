@@ -26,12 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from pcrgn.agents import make_agent
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.mrgnc.client import drive
 from pcrgn.mrgnc.commands import REFUSED
 from pcrgn.mrgnc.parity import differences, loopback
 from pcrgn.mrgnc.session import HANDLERS
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.world import World, WorldConfig
 
 FLAGS = ("--rgb", "--depth", "--seg", "--pc", "--head", "--hand", "--laser", "--map", "--global", "--local", "--pickle")

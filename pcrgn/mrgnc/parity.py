@@ -18,9 +18,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pcrgn.agents import make_agent
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.mrgnc.client import drive
 from pcrgn.mrgnc.server import AGENT_NAME, DEFAULT_TIMEOUT, listen, serve
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.splits import split_seeds
 from pcrgn.sim.world import World
 

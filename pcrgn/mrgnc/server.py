@@ -18,10 +18,10 @@ from pathlib import Path
 from pcrgn.agents.base import Agent
 from pcrgn.bench import results
 from pcrgn.bench.protocol import Client
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.mrgnc.commands import DISCONNECT
 from pcrgn.mrgnc.session import Reply, Session
 from pcrgn.mrgnc.wire import Disconnected, WireError, read_frame, write_pickle
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.world import World
 
 AGENT_NAME = "remote"
@@ -83,7 +83,7 @@ def serve(
     on_episode: Callable[[dict], None] | None = None,
 ) -> dict:
     """Serve the (scene seed, episode seed) pairs not yet in `out`, one connection each, in order;
-    returns the final results, as `bench.evaluate.evaluate` does."""
+    returns the final results, as `runner.evaluate.evaluate` does."""
     header = config.header()
     episodes = results.load(out, header)
     done = {(e["scene_seed"], e["episode_seed"]) for e in episodes}

@@ -23,13 +23,13 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import binary_dilation
 
-from pcrgn.agents.navigation import cell_centres, facing
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.pipeline import pixel_spacing
 from pcrgn.perception.registry import shared_segmenter
 from pcrgn.perception.segmenter import Segmenter
+from pcrgn.sim.navigation import cell_centres, facing
 from pcrgn.sim.planner import path_distances
 from pcrgn.sim.splits import split_seeds
 from pcrgn.sim.world import World, WorldConfig

@@ -15,10 +15,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pcrgn.agents.navigation import cell_centres, closest_pose, facing, near_point
 from pcrgn.search.priors import support_prior
 from pcrgn.search.related import ObjectMapLike, RelatedObject, related_objects
 from pcrgn.sim.costmap import CostMap
+from pcrgn.sim.navigation import cell_centres, closest_pose, facing, near_point
 from pcrgn.sim.planner import nearest_reachable, path_distances, reachable_mask
 
 Rect = tuple[float, float, float, float]

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from pcrgn.agents import make_agent
 from pcrgn.agents.base import Agent
 from pcrgn.bench.protocol import Client
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.bench.tasks import Task
 from pcrgn.geometry.frame import Frame
+from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.world import World
 
 

@@ -12,8 +12,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from pcrgn.bench import results
-from pcrgn.bench.replay import data_uri, run_replays, scene_map
 from pcrgn.bench.rules import SEGMENTATION_BY_TRACK, TRACKS
+from pcrgn.runner.replay import data_uri, run_replays, scene_map
 from pcrgn.sim.house import house
 from pcrgn.sim.maps import house_costmap
 from pcrgn.sim.world import World
@@ -227,7 +227,7 @@ def plot_trajectories(data: dict, folder: Path) -> list[Path]:
 def write_page(files: list[dict], out: Path, replays: int = 1, world: World | None = None) -> Path:
     """`out/index.html`: the self-contained replay page (tables, plots, a replay per episode);
     the plots must be in `out` already. The first `replays` episodes of each run are re-simulated
-    (on `world`, a default one if None) for their camera frames and grasps (`bench.replay`)."""
+    (on `world`, a default one if None) for their camera frames and grasps (`runner.replay`)."""
     runs = [{"name": f"{variant(d)}, {d['track']} track", "episodes": run_replays(d, replays, world)} for d in files]
     plots = [("scores", "scores.png"), ("time to find", "time_to_find.png")]
     scenes = sorted({e["scene_seed"] for d in files for e in d["episodes"]})

@@ -18,9 +18,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from PIL import Image
 
-from pcrgn.bench.recording import Recorder, record_episode
 from pcrgn.bench.results import stage_times
-from pcrgn.bench.run import EvalConfig
+from pcrgn.runner.recording import Recorder, record_episode
+from pcrgn.runner.run import EvalConfig
 from pcrgn.sim.house import house
 from pcrgn.sim.maps import house_costmap
 from pcrgn.sim.world import World

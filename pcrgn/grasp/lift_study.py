@@ -4,7 +4,7 @@ For target objects in train-split houses, antipodal candidates are sampled on th
 scored with the grasp metric (which ignores the support surface and physics), and grasps spread
 over score bands (and over clear / not clear of the support plane) are executed in MuJoCo, each
 from a freshly reset scene. So is the best-scoring grasp per object under a few physically
-aware filters. `python -m pcrgn.bench.lift_study --scenes 0,1,2,3 --out out/lift_study.json`
+aware filters. `python -m pcrgn.grasp.lift_study --scenes 0,1,2,3 --out out/lift_study.json`
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pcrgn.agents.navigation import closest_pose, facing, near_point
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.geometry.grasp_quality import (
     ObjectModelPoints,
@@ -31,6 +30,7 @@ from pcrgn.geometry.gripper import clear_of_plane, gripper_points
 from pcrgn.geometry.transforms import make_pose, transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
 from pcrgn.grasp.physical import inset_force_closure
+from pcrgn.sim.navigation import closest_pose, facing, near_point
 from pcrgn.sim.robot import FINGER_LENGTH, ReachError, base_pose, grasps_within_reach
 from pcrgn.sim.world import World, WorldConfig
 

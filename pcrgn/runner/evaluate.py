@@ -10,8 +10,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pcrgn.bench import results
-from pcrgn.bench.run import EvalConfig, run_episode
 from pcrgn.parallel import in_process, job_progress, run_jobs
+from pcrgn.runner.run import EvalConfig, run_episode
 
 _WORLD = None
 
