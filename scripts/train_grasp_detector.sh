@@ -9,6 +9,7 @@ run="${RUN:-runs/grasp_main}"
 workers="${WORKERS:-2}"
 pcrgn grasp labels --split train --out "$data/grasp_label" --workers "$workers"
 pcrgn grasp collect --split val --out "$data" --pieces 1 --objects-per-scene 8 --workers "$workers"
-pcrgn grasp collect --split train --out "$data" --pieces "${PIECES:-4}" --workers "$workers"
+pcrgn grasp collect --split train --out "$data" --pieces "${PIECES:-4}" --min-per-category "${QUOTA:-220}" \
+  --workers "$workers"
 pcrgn grasp train --data "$data" --out "$run" --steps "${STEPS:-6000}" --threads "${THREADS:-1}"
 pcrgn grasp export --weights "$run/best.pt"
