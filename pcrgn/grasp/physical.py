@@ -33,10 +33,17 @@ def inset_force_closure(grasps: GraspSet, model: ObjectModelPoints, inset: float
     return force_closure_coefficient(shifted, model)
 
 
+DEEP = 0.03
+"""Grasps at least this deep (m) hold far more often: in the lift study every failure of a grasp
+that cleared the support and held inside the fingers was 1-2 cm deep (4 of 23; 0 of 37 at 3 cm
+or more), and so were the val split's top-down mug and can that PCRGN dropped."""
+
+
 def physical_tiers(grasps: GraspSet, model: ObjectModelPoints, support_height: float) -> np.ndarray:
-    """(N,) preference tier, lower is better: 0 = clears the support and holds inside the
-    fingers; 1 = clears the support with depth >= 3 cm; 2 = clears the support; 3 = the rest."""
+    """(N,) preference tier, lower is better: 0 = clears the support, holds inside the fingers and
+    is at least DEEP; 1 = clears the support and holds inside the fingers; 2 = clears the support
+    and is DEEP; 3 = clears the support; 4 = the rest."""
     clear = clear_of_plane(grasps, support_height)
     inside = inset_force_closure(grasps, model) <= INSET_MU
-    deep = grasps.depths >= 0.03 - 1e-9
-    return np.select([clear & inside, clear & deep, clear], [0, 1, 2], default=3)
+    deep = grasps.depths >= DEEP - 1e-9
+    return np.select([clear & inside & deep, clear & inside, clear & deep, clear], [0, 1, 2, 3], default=4)
