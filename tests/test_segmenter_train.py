@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import torch
 
-from pcrgn.perception.learned.collect import CollectConfig, collect
+from pcrgn.perception.learned.collect import CollectConfig, collect, scene_views
 from pcrgn.perception.learned.model import YolactConfig
+from pcrgn.perception.learned.report import export
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
 from pcrgn.perception.learned.train import Run, TrainConfig, train
 from pcrgn.perception.learned.weights import WeightsError, load_weights, save_weights, write_manifest
@@ -90,6 +91,19 @@ def test_onnx_runtime_agrees_with_torch(trained_weights, dataset) -> None:
     assert found_torch.masks.shape[1:] == (480, 640)
     assert np.array_equal(found_torch.classes, found_onnx.classes)
     assert np.allclose(found_torch.scores, found_onnx.scores, atol=1e-4)
+
+
+def test_export_replaces_a_shipped_model_with_its_manifests(trained_weights, dataset, tmp_path) -> None:
+    images = [view.image for view in scene_views(0, views=2)]
+    export(trained_weights, tmp_path, images, "first")
+    other = tmp_path / "other.pt"
+    model, info = load_weights(trained_weights)
+    torch.nn.init.normal_(next(model.parameters()))  # other weights of the same size
+    save_weights(other, model, info)
+    export(other, tmp_path, images, "second")  # over the first export and its manifests
+    manifest = json.loads((tmp_path / "segmenter.pt.json").read_text())
+    assert manifest["command"] == "second"
+    assert LearnedSegmenter(tmp_path / "segmenter.pt").outputs(images[0])
 
 
 def test_damaged_or_foreign_weights_give_one_clear_error(trained_weights, tmp_path) -> None:

@@ -18,7 +18,7 @@ from pcrgn.perception.learned.coco import decode_mask
 from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
-from pcrgn.perception.learned.weights import SHIPPED, load_weights, save_weights, write_manifest
+from pcrgn.perception.learned.weights import SHIPPED, load_weights, manifest_path, save_weights, write_manifest
 from pcrgn.viz.frames import instance_colours, label_mask
 
 
@@ -102,6 +102,8 @@ def export(weights: Path, out: Path, images, command: str) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     model, info = load_weights(weights)
     target = out / SHIPPED.name
+    for shipped in (target, target.with_suffix(".onnx")):  # the old manifests describe the old files
+        manifest_path(shipped).unlink(missing_ok=True)
     save_weights(target, model, info)
     export_onnx(model, target.with_suffix(".onnx"))
     on_torch, on_onnx = LearnedSegmenter(target, backend="torch"), LearnedSegmenter(target, backend="onnxruntime")
