@@ -10,4 +10,7 @@ pcrgn seg collect --split train --out "$data/seg_train" --workers "${WORKERS:-1}
 pcrgn seg collect --split val --out "$data/seg_val" --workers "${WORKERS:-1}"
 pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "$run" --steps 5000 --batch-size 8 \
   --threads "${THREADS:-1}"
-pcrgn seg export --weights "$run/best.pt" --val "$data/seg_val"
+# A second cosine schedule from the first run's best weights (the shipped model's second run).
+pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "${run}_cont" --steps 4000 --batch-size 8 \
+  --lr 1e-3 --seed 1 --init "$run/best.pt" --threads "${THREADS:-1}"
+pcrgn seg export --weights "${run}_cont/best.pt" --val "$data/seg_val"
