@@ -8,7 +8,7 @@ from pcrgn.geometry.grasp_quality import ObjectModelPoints, collision_free, gras
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.gripper import clear_of_plane, gripper_points
 from pcrgn.geometry.transforms import transform_points
-from pcrgn.grasp.detector import AntipodalDetector, GraspRequest, choose_submission
+from pcrgn.grasp.detector import AntipodalDetector, CombinedDetector, GraspDetector, GraspRequest, choose_submission
 from pcrgn.grasp.normals import estimate_normals
 from pcrgn.sim.assets.objects import make_object
 
@@ -73,6 +73,26 @@ def test_detector_without_a_cloud_returns_nothing() -> None:
         GraspRequest(np.zeros((5, 3)), np.zeros((0, 3))), np.random.default_rng(0)
     )
     assert len(grasps) == 0 and len(scores) == 0
+
+
+class FixedDetector(GraspDetector):
+    """Returns the given grasps (identity rotations at x = their score) with those scores."""
+
+    def __init__(self, scores: list[float]):
+        self.scores = np.asarray(scores, dtype=float)
+
+    def detect(self, request, rng):
+        translations = np.column_stack([self.scores, np.zeros((len(self.scores), 2))])
+        return GraspSet.from_poses(np.tile(np.eye(3), (len(self.scores), 1, 1)), translations, 0.05, 0.02), self.scores
+
+
+def test_combined_detector_merges_candidates_best_first() -> None:
+    request = GraspRequest(np.zeros((30, 3)), np.zeros((0, 3)))
+    combined = CombinedDetector([FixedDetector([40.0, 10.0]), FixedDetector([]), FixedDetector([45.0, 40.0, 5.0])])
+    grasps, scores = combined.detect(request, np.random.default_rng(0))
+    assert list(scores) == [45.0, 40.0, 40.0, 10.0, 5.0]
+    assert np.array_equal(grasps.translations[:, 0], scores)  # each grasp kept with its own score
+    assert len(CombinedDetector([FixedDetector([])]).detect(request, np.random.default_rng(0))[0]) == 0
 
 
 def test_gripper_points_of_an_identity_grasp() -> None:

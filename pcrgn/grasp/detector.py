@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, collision_free, grasp_scores
-from pcrgn.geometry.grasps import GraspSet
+from pcrgn.geometry.grasps import GRASP_ROW, GraspSet
 from pcrgn.geometry.gripper import clear_of_plane
 from pcrgn.geometry.pointcloud import voxel_downsample
 from pcrgn.grasp.antipodal import antipodal_grasps
@@ -98,6 +98,21 @@ class AntipodalDetector(GraspDetector):
         scores = grasp_scores(candidates, surface).score
         order = np.argsort(-scores, kind="stable")
         return candidates[order], scores[order]
+
+
+class CombinedDetector(GraspDetector):
+    """The candidates of several detectors whose scores share one scale (the metric on the
+    observed cloud: the analytic detector, a re-ranked learned one), merged best first."""
+
+    def __init__(self, parts: list[GraspDetector]):
+        self.parts = parts
+
+    def detect(self, request: GraspRequest, rng: np.random.Generator) -> tuple[GraspSet, np.ndarray]:
+        found = [part.detect(request, rng) for part in self.parts]
+        grasps = GraspSet(np.concatenate([g.array.reshape(-1, GRASP_ROW) for g, _ in found]))
+        scores = np.concatenate([s for _, s in found])
+        order = np.argsort(-scores, kind="stable")
+        return grasps[order], scores[order]
 
 
 def choose_submission(grasps: GraspSet, scores: np.ndarray, most: int = 3, within: float = 2.0) -> GraspSet:
