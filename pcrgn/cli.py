@@ -106,8 +106,8 @@ def eval_command(
     ),
     detector: str = typer.Option(
         None,
-        help="Grasp detector: analytic | learned | learned+rerank, or NAME@WEIGHTS for other weights than the "
-        "shipped ones (agents with a choice; default: analytic).",
+        help="Grasp detector: analytic | learned | learned+rerank | analytic+learned, or NAME@WEIGHTS for other "
+        "weights than the shipped ones (agents with a choice; default: analytic+learned).",
     ),
     workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),

@@ -11,5 +11,9 @@ pcrgn grasp labels --split train --out "$data/grasp_label" --workers "$workers"
 pcrgn grasp collect --split val --out "$data" --pieces 1 --objects-per-scene 8 --workers "$workers"
 pcrgn grasp collect --split train --out "$data" --pieces "${PIECES:-4}" --min-per-category "${QUOTA:-220}" \
   --workers "$workers"
-pcrgn grasp train --data "$data" --out "$run" --steps "${STEPS:-6000}" --threads "${THREADS:-1}"
+# The shipped weights: a first run, then a second schedule from its best weights.
+pcrgn grasp train --data "$data" --out "${run}_first" --steps 3000 --eval-every 500 --val-limit 60 \
+  --threads "${THREADS:-1}"
+pcrgn grasp train --data "$data" --out "$run" --steps 5000 --eval-every 500 --val-limit 60 --seed 1 \
+  --init "${run}_first/best.pt" --threads "${THREADS:-1}"
 pcrgn grasp export --weights "$run/best.pt"

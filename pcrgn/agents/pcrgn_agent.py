@@ -22,7 +22,6 @@ from pcrgn.bench.protocol import Client
 from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.transforms import make_pose
 from pcrgn.grasp.detector import (
-    AntipodalDetector,
     GraspDetector,
     GraspRequest,
     choose_submission,
@@ -30,7 +29,7 @@ from pcrgn.grasp.detector import (
 )
 from pcrgn.grasp.normals import estimate_normals
 from pcrgn.grasp.physical import physical_tiers
-from pcrgn.grasp.registry import shared_detector
+from pcrgn.grasp.registry import DEFAULT_DETECTOR, shared_detector
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.object_map import ObservedObject
@@ -81,9 +80,12 @@ class PcrgnAgent(Agent):
     ):
         """`segmenter`: a Segmenter, a registered name, or None for the track's own: ground truth
         where the track gives masks, the learned segmenter where it does not. `detector`: a
-        GraspDetector, a registered name, or None for the analytic detector."""
+        GraspDetector, a registered name, or None for `DEFAULT_DETECTOR` (the analytic candidates
+        merged with the shipped network's, re-ranked)."""
         self.segmenter_choice = check_segmenter(segmenter) if isinstance(segmenter, str) else segmenter
-        self.detector = shared_detector(detector) if isinstance(detector, str) else detector or AntipodalDetector()
+        self.detector = (
+            shared_detector(detector or DEFAULT_DETECTOR) if not isinstance(detector, GraspDetector) else detector
+        )
         self.cluster = cluster
         self.seed = seed
 

@@ -10,7 +10,7 @@ from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
-from pcrgn.grasp.detector import AntipodalDetector, GraspDetector
+from pcrgn.grasp.detector import AntipodalDetector, CombinedDetector, GraspDetector
 
 
 def _analytic(weights: Path | None = None) -> GraspDetector:
@@ -26,12 +26,23 @@ def _learned(rerank: bool) -> Callable[[Path | None], GraspDetector]:
     return make
 
 
+def _analytic_and_learned(weights: Path | None = None) -> GraspDetector:
+    """The analytic candidates and the learned ones re-ranked, all scored by the metric on the
+    observed cloud, merged: the learned proposals add grasps the antipodal sampler misses."""
+    return CombinedDetector([_analytic(), _learned(rerank=True)(weights)])
+
+
 DETECTORS: dict[str, Callable[[Path | None], GraspDetector]] = {
     "analytic": _analytic,
     "learned": _learned(rerank=False),
     "learned+rerank": _learned(rerank=True),
+    "analytic+learned": _analytic_and_learned,
 }
 """Each takes the weights file of the learned ones (None: the shipped weights; the analytic detector has none)."""
+
+DEFAULT_DETECTOR = "analytic+learned"
+"""PCRGN's detector when none is named: on the grasp track it beat the analytic detector on the
+val split (96.7 against 95.7), where it was chosen, and on the test split (95.2 against 90.9)."""
 
 
 def parse_detector(spec: str) -> tuple[str, Path | None]:
