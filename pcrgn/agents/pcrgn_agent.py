@@ -83,9 +83,10 @@ class PcrgnAgent(Agent):
         GraspDetector, a registered name, or None for `DEFAULT_DETECTOR` (the analytic candidates
         merged with the shipped network's, re-ranked)."""
         self.segmenter_choice = check_segmenter(segmenter) if isinstance(segmenter, str) else segmenter
-        self.detector = (
-            shared_detector(detector or DEFAULT_DETECTOR) if not isinstance(detector, GraspDetector) else detector
-        )
+        if isinstance(detector, GraspDetector):
+            self.detector = detector
+        else:
+            self.detector = shared_detector(detector or DEFAULT_DETECTOR)
         self.cluster = cluster
         self.seed = seed
 
