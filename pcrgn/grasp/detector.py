@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, collision_free, grasp_scores
-from pcrgn.geometry.grasps import GRASP_ROW, GraspSet
+from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.gripper import clear_of_plane
 from pcrgn.geometry.pointcloud import voxel_downsample
 from pcrgn.grasp.antipodal import antipodal_grasps
@@ -109,7 +109,7 @@ class CombinedDetector(GraspDetector):
 
     def detect(self, request: GraspRequest, rng: np.random.Generator) -> tuple[GraspSet, np.ndarray]:
         found = [part.detect(request, rng) for part in self.parts]
-        grasps = GraspSet(np.concatenate([g.array.reshape(-1, GRASP_ROW) for g, _ in found]))
+        grasps = GraspSet(np.concatenate([g.array for g, _ in found]))
         scores = np.concatenate([s for _, s in found])
         order = np.argsort(-scores, kind="stable")
         return grasps[order], scores[order]

@@ -29,7 +29,7 @@ from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.gripper import clear_of_plane, gripper_points
 from pcrgn.geometry.transforms import make_pose, transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
-from pcrgn.grasp.physical import inset_force_closure
+from pcrgn.grasp.physical import DEEP, INSET_MU, inset_force_closure
 from pcrgn.sim.navigation import closest_pose, facing, near_point
 from pcrgn.sim.robot import FINGER_LENGTH, ReachError, base_pose, grasps_within_reach
 from pcrgn.sim.world import World, WorldConfig
@@ -50,9 +50,6 @@ GROUPS = {
     "elongated": ("banana", "scissors", "screwdriver"),
     "tool": ("drill", "toy"),
 }
-INSIDE = 0.015
-"""`fc_inside`: the contacts are re-tested this far (m) behind the fingertips, inside the fingers."""
-INSIDE_MU = 1.0
 HAND_CORNERS = 24
 """gripper_points' fingers and base plate (the physical hand's colliding parts; the wrist is not)."""
 FILTERS = (
@@ -148,16 +145,16 @@ def _study_object(
     terms = grasp_scores(candidates, surface)
     support = float(points[:, 2].min())
     clear = clear_of_plane(candidates, support)
-    s_fc_inside = inset_force_closure(candidates, surface, INSIDE)
+    s_fc_inside = inset_force_closure(candidates, surface)  # physical.INSET behind the fingertips
     reach = grasps_within_reach(candidates.hand_poses(), base_pose(*stand), world.config.robot)
     roles = {k: ["band"] for k in _picks(terms.score, clear, grasps_per_object, rng)}
     order = np.argsort(-terms.score, kind="stable")
     tip = functools.cache(lambda k: tip_widest(candidates, k, points, tree))
     tests = {
         "clear": lambda k: clear[k],
-        "depth>=0.03": lambda k: candidates.depths[k] >= 0.03 - 1e-9,
+        "depth>=0.03": lambda k: candidates.depths[k] >= DEEP - 1e-9,
         "tip_widest": tip,
-        "fc_inside": lambda k: s_fc_inside[k] <= INSIDE_MU,
+        "fc_inside": lambda k: s_fc_inside[k] <= INSET_MU,
     }
     for name in filters:
         parts = [] if name == "none" else name.split("+")
@@ -215,7 +212,7 @@ def failure_cause(r: dict) -> str:
         return "support plane (fingers/palm)"
     if not r["tip_widest"]:
         return "wider behind tip line"
-    if r["s_fc_inside"] > INSIDE_MU:
+    if r["s_fc_inside"] > INSET_MU:
         return "fingertip-only contact"
     return f"dropped, {'heavy' if r['mass'] >= HEAVY_KG else 'light'} object"
 
@@ -260,7 +257,7 @@ def aggregate(records: list[dict], filters: tuple[str, ...] = FILTERS) -> dict:
         "by_group": _by(records, lambda r: r["group"]),
         "by_depth": _by(records, lambda r: r["depth"]),
         "by_band_tip_widest": _by(records, lambda r: _split(r, r["tip_widest"], "tip widest", "wider behind")),
-        "by_band_fc_inside": _by(records, lambda r: _split(r, r["s_fc_inside"] <= INSIDE_MU, "fc inside", "tip only")),
+        "by_band_fc_inside": _by(records, lambda r: _split(r, r["s_fc_inside"] <= INSET_MU, "fc inside", "tip only")),
         "best_per_filter": best,
         "high_score_failures": {"n": len(failed), "causes": dict(sorted(Counter(map(failure_cause, failed)).items()))},
     }
