@@ -17,7 +17,6 @@ import json
 import pickle
 import re
 import socket
-import struct
 import tempfile
 import threading
 import time
@@ -28,9 +27,10 @@ import numpy as np
 from pcrgn.agents import make_agent
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.mrgnc.client import drive
-from pcrgn.mrgnc.commands import REFUSED
+from pcrgn.mrgnc.commands import DISCONNECT, REFUSED
 from pcrgn.mrgnc.parity import differences, loopback
 from pcrgn.mrgnc.session import HANDLERS
+from pcrgn.mrgnc.wire import HEADER, write_frame
 from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.world import World, WorldConfig
 
@@ -167,14 +167,14 @@ def _fuzz_connection(port: int, rng: np.random.Generator, count: int, pickles: d
         ending = str(rng.choice(ENDINGS))
         try:
             for kind, payload in _messages(rng, count, pickles):
-                sock.sendall(struct.pack("i", len(payload)) + payload)
+                write_frame(sock, payload)
                 tally["messages"][kind] += 1
-                tally["bytes sent"] += len(payload) + 4
+                tally["bytes sent"] += len(payload) + HEADER.size
             ends = {
-                "disconnect": struct.pack("i", 11) + b"!DISCONNECT",
-                "negative length": struct.pack("i", -1),
-                "huge length": struct.pack("i", 2**31 - 1),
-                "cut message": struct.pack("i", 64) + b"REQUEST_MAP",
+                "disconnect": HEADER.pack(len(DISCONNECT)) + DISCONNECT.encode(),
+                "negative length": HEADER.pack(-1),
+                "huge length": HEADER.pack(2**31 - 1),
+                "cut message": HEADER.pack(64) + b"REQUEST_MAP",
                 "cut header": b"\x05\x00",
             }
             if ending in ends:
@@ -252,7 +252,7 @@ def _reason(failure: str | None) -> str:
         "truncated header",
         "truncated message",
         "no message before the timeout",
-        "!DISCONNECT",
+        DISCONNECT,
         "disconnected",
         "out of order",
         "arrival declared",
