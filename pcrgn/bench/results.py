@@ -98,10 +98,20 @@ def load(path: Path, header: dict) -> list[dict]:
     return list(data["episodes"])
 
 
+def pending(episodes: list[dict], pairs: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """The (scene seed, episode seed) pairs, each once and in their order, that `episodes` lack."""
+    done = {(e["scene_seed"], e["episode_seed"]) for e in episodes}
+    return [pair for pair in dict.fromkeys(pairs) if pair not in done]
+
+
+def results_of(header: dict, episodes: list[dict]) -> dict:
+    """The results object: the run's configuration, its episodes and their aggregate."""
+    return {**header, "episodes": episodes, "aggregate": aggregate(episodes)}
+
+
 def save(path: Path, header: dict, episodes: list[dict]) -> None:
     """Write the results atomically (a temporary file renamed over the old one)."""
-    ordered = sorted(episodes, key=lambda e: (e["scene_seed"], e["episode_seed"]))
-    data = {**header, "episodes": ordered, "aggregate": aggregate(ordered)}
+    data = results_of(header, sorted(episodes, key=lambda e: (e["scene_seed"], e["episode_seed"])))
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_suffix(path.suffix + ".tmp")
     temporary.write_text(json.dumps(data, indent=1))

@@ -86,9 +86,8 @@ def serve(
     returns the final results, as `runner.evaluate.evaluate` does."""
     header = config.header()
     episodes = results.load(out, header)
-    done = {(e["scene_seed"], e["episode_seed"]) for e in episodes}
     world = world or World()
-    for scene_seed, episode_seed in [pair for pair in dict.fromkeys(pairs) if pair not in done]:
+    for scene_seed, episode_seed in results.pending(episodes, pairs):
         connection, peer = listener.accept()
         with connection:
             connection.settimeout(timeout)
@@ -101,4 +100,4 @@ def serve(
         if on_episode:
             on_episode(episode)
     results.save(out, header, episodes)
-    return {**header, "episodes": episodes, "aggregate": results.aggregate(episodes)}
+    return results.results_of(header, episodes)

@@ -37,8 +37,7 @@ def evaluate(
     """Run the (scene seed, episode seed) pairs not yet in `out`; returns the final results."""
     header = config.header()
     episodes = results.load(out, header)
-    done = {(e["scene_seed"], e["episode_seed"]) for e in episodes}
-    pending = [pair for pair in dict.fromkeys(pairs) if pair not in done]
+    pending = results.pending(episodes, pairs)
     # On Ray, episodes of one scene go together so that a worker reuses its built house.
     order = pending if in_process(workers, address) else sorted(pending)
     stream = run_jobs(_episode_in_worker, [(config, s, e) for s, e in order], workers, address)
@@ -51,4 +50,4 @@ def evaluate(
                 on_episode(episode)
             progress.update(bar, advance=1, mean=results.aggregate(episodes)["mean"])
     results.save(out, header, episodes)
-    return {**header, "episodes": episodes, "aggregate": results.aggregate(episodes)}
+    return results.results_of(header, episodes)
