@@ -4,11 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from pcrgn.geometry.grasp_quality import ObjectModelPoints, collision_free, grasp_scores
+from pcrgn.geometry.grasp_quality import GripperModel, ObjectModelPoints, collision_free, grasp_scores
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.gripper import clear_of_plane, gripper_points
+from pcrgn.geometry.pointcloud import voxel_downsample
 from pcrgn.geometry.transforms import transform_points
-from pcrgn.grasp.detector import AntipodalDetector, CombinedDetector, GraspDetector, GraspRequest, choose_submission
+from pcrgn.grasp.detector import (
+    AntipodalDetector,
+    CombinedDetector,
+    GraspDetector,
+    GraspRequest,
+    choose_submission,
+    feasible,
+    scene_within_reach,
+)
 from pcrgn.grasp.normals import estimate_normals
 from pcrgn.sim.assets.objects import make_object
 
@@ -176,3 +185,51 @@ def test_snapped_variants_on_a_bowl_stay_force_closure() -> None:
     fc = force_closure_coefficient(grasps, ObjectModelPoints(points, normals)) < 2
     assert fc[~snapped].mean() > 0.8
     assert fc[snapped].mean() > 0.85 * fc[~snapped].mean()
+
+
+def test_the_scene_crop_changes_no_collision_answer() -> None:
+    """The filter tests collisions on the scene points within the grippers' reach only: on a
+    scene spread over a room, with grasps of every width and depth near its middle, each grasp's
+    answer matches the test on the whole scene, and the crop drops most of the scene."""
+    rng = np.random.default_rng(3)
+    scene = rng.uniform([-1.0, -1.0, 0.0], [1.0, 1.0, 1.0], size=(20000, 3))
+    scene = np.concatenate([scene, rng.normal([0.0, 0.0, 0.5], 0.04, size=(3000, 3))])
+    rows = np.zeros((400, 17))
+    rows[:, 0] = 1.0
+    rows[:, 1] = rng.uniform(0.01, 0.1, 400)
+    rows[:, 2] = 0.02
+    rows[:, 3] = rng.uniform(0.0, 0.04, 400)
+    rotations = np.stack([np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(400)])
+    rotations[np.linalg.det(rotations) < 0, :, 0] *= -1
+    rows[:, 4:13] = rotations.reshape(-1, 9)
+    rows[:, 13:16] = rng.normal([0.0, 0.0, 0.5], 0.06, size=(400, 3))
+    grasps = GraspSet(rows)
+    whole = collision_free(grasps, ObjectModelPoints(scene, np.tile([0.0, 0.0, 1.0], (len(scene), 1))))
+    request = GraspRequest(np.zeros((0, 3)), scene)
+    kept = feasible(grasps, request, max_up=1.0)
+    near = scene_within_reach(grasps, scene, GripperModel())
+    assert 0 < whole.sum() < len(grasps)
+    assert np.array_equal(kept, np.flatnonzero(whole))
+    assert len(near) < 0.25 * len(voxel_downsample(scene, 0.01))
+
+
+def test_the_scene_crop_keeps_a_point_at_the_grippers_farthest_corner() -> None:
+    """A grasp turned so that its gripper's farthest corner (the approach box's back, past the
+    jaw at full opening) points along x, with one scene point just inside that corner: the crop
+    keeps it and the grasp collides, as on the whole scene."""
+    gripper = GripperModel()
+    width, depth, height = 0.1, 0.04, 0.02
+    back = gripper.finger_length + gripper.finger_width + gripper.approach_dist
+    corner = np.array([depth - back, width / 2 + gripper.finger_width, height / 2]) * 0.98
+    direction = corner / np.linalg.norm(corner)
+    axis = np.cross(direction, [1.0, 0.0, 0.0])
+    angle = np.arccos(direction[0])
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]]) / np.linalg.norm(axis)
+    rotation = np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+    grasps = GraspSet.from_poses(rotation[None], np.zeros((1, 3)), width, depth, heights=height)
+    scene = np.array([rotation @ corner, [-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    assert np.isclose(scene[0, 0], np.linalg.norm(corner)) and np.allclose(scene[0, 1:], 0, atol=1e-9)
+    whole = collision_free(grasps, ObjectModelPoints(scene, np.tile([0.0, 0.0, 1.0], (3, 1))))
+    assert not whole[0]
+    assert len(feasible(grasps, GraspRequest(np.zeros((0, 3)), scene), max_up=1.0)) == 0
+    assert len(scene_within_reach(grasps, scene, gripper)) == 1

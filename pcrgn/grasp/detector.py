@@ -15,11 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pcrgn.geometry.grasp_quality import ObjectModelPoints, collision_free, grasp_scores
+from pcrgn.geometry.grasp_quality import GripperModel, ObjectModelPoints, collision_free, grasp_scores
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.gripper import clear_of_plane
 from pcrgn.geometry.pointcloud import voxel_downsample
 from pcrgn.grasp.antipodal import antipodal_grasps
+from pcrgn.grasp.labels.score import _NearCollisionPoints
 from pcrgn.grasp.normals import estimate_normals
 
 MODEL_SPACING = 0.001
@@ -61,9 +62,24 @@ def feasible(grasps: GraspSet, request: GraspRequest, max_up: float = 0.2, suppo
     if request.support_height is not None and len(keep):
         keep = keep[clear_of_plane(grasps[keep], request.support_height, support_margin)]
     if len(request.scene) and len(keep):
-        scene = ObjectModelPoints(request.scene, np.tile([0.0, 0.0, 1.0], (len(request.scene), 1)))
-        keep = keep[collision_free(grasps[keep], scene)]
+        gripper = GripperModel()
+        near = scene_within_reach(grasps[keep], request.scene, gripper)
+        if len(near):
+            keep = keep[collision_free(grasps[keep], _NearCollisionPoints(near, gripper.voxel_size), gripper)]
     return keep
+
+
+def scene_within_reach(grasps: GraspSet, scene: np.ndarray, gripper: GripperModel) -> np.ndarray:
+    """The scene's collision points (voxelised once, as `collision_free` voxelises a model) that can
+    lie in some grasp's gripper: within the farthest reach of the gripper's boxes (fingers, palm,
+    approach) of the grasps' translations' bounding box. The dropped points are farther from every
+    grasp than its gripper reaches, so `collision_free` answers the same at a fraction of the cost."""
+    points = voxel_downsample(scene, gripper.voxel_size)
+    back = gripper.finger_length + gripper.finger_width + max(gripper.approach_dist, gripper.finger_width)
+    along = np.maximum(np.abs(grasps.depths), np.abs(back - grasps.depths))
+    reach = np.hypot(np.hypot(along, grasps.widths / 2 + gripper.finger_width), grasps.heights / 2).max() + 1e-6
+    low, high = grasps.translations.min(axis=0) - reach, grasps.translations.max(axis=0) + reach
+    return points[np.all((points >= low) & (points <= high), axis=1)]
 
 
 class GraspDetector(ABC):
