@@ -6,7 +6,7 @@ import numpy as np
 
 from pcrgn.geometry.grasp_quality import ObjectModelPoints
 from pcrgn.geometry.grasps import GraspSet
-from pcrgn.grasp.physical import physical_tiers
+from pcrgn.grasp.physical import physical_order, physical_tiers
 from tests.test_grasp_metric_cases import box_surface
 
 SIZE = (0.06, 0.06, 0.10)
@@ -32,3 +32,22 @@ def test_tiers_prefer_deep_grasps_that_hold_inside_the_fingers_and_clear_the_tab
         side_grasp(tip_in=0.02, depth=0.03, height=0.008),  # the fingers (2 cm tall) meet the table
     ]
     assert list(physical_tiers(GraspSet(np.stack(rows)), model, support_height=0.0)) == [0, 1, 2, 3, 4]
+
+
+def test_the_executed_grasp_is_one_that_scores_and_is_within_reach():
+    """The order for the one executed grasp: a grasp predicted to score 0 goes after every other
+    (it earns nothing even if it lifts), an unreachable one after the reachable; then the tiers,
+    then the predicted score."""
+    points, normals = box_surface(SIZE)
+    model = ObjectModelPoints(points + [0.0, 0.0, SIZE[2] / 2], normals)
+    rows = [
+        side_grasp(tip_in=0.02, depth=0.03),  # tier 0, predicted 0
+        side_grasp(tip_in=0.02, depth=0.03),  # tier 0, out of reach
+        side_grasp(tip_in=0.01, depth=0.01),  # tier 3, predicted 30
+        side_grasp(tip_in=0.01, depth=0.03),  # tier 2, predicted 20
+        side_grasp(tip_in=0.01, depth=0.03),  # tier 2, predicted 25
+    ]
+    scores = np.array([0.0, 50.0, 30.0, 20.0, 25.0])
+    reachable = np.array([True, False, True, True, True])
+    order = physical_order(GraspSet(np.stack(rows)), scores, model, 0.0, reachable)
+    assert list(order) == [4, 3, 2, 1, 0]

@@ -28,7 +28,7 @@ from pcrgn.grasp.detector import (
     observed_surface,
 )
 from pcrgn.grasp.normals import estimate_normals
-from pcrgn.grasp.physical import physical_tiers
+from pcrgn.grasp.physical import physical_order
 from pcrgn.grasp.registry import DEFAULT_DETECTOR, shared_detector
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
@@ -156,12 +156,10 @@ class PcrgnAgent(Agent):
         if len(grasps) == 0:
             return self.client.submit_grasps(np.zeros((0, 17)))
         if self.client.rules.physical:  # the first grasp is executed: reachable and reliable first
-            tiers = physical_tiers(grasps, observed_surface(request), support)
             x, y, yaw = self.client.base_pose()
-            tiers[~grasps_within_reach(grasps.hand_poses(), base_pose(x, y, yaw), self.client.robot)] += 10
-            order = np.lexsort((-scores, tiers))
-            grasps, scores = grasps[order], scores[order]
-            return self.client.submit_grasps(grasps[:1])
+            reachable = grasps_within_reach(grasps.hand_poses(), base_pose(x, y, yaw), self.client.robot)
+            order = physical_order(grasps, scores, observed_surface(request), support, reachable)
+            return self.client.submit_grasps(grasps[order[:1]])
         return self.client.submit_grasps(choose_submission(grasps, scores))
 
     def place(self) -> bool:

@@ -47,3 +47,14 @@ def physical_tiers(grasps: GraspSet, model: ObjectModelPoints, support_height: f
     inside = inset_force_closure(grasps, model) <= INSET_MU
     deep = grasps.depths >= DEEP - 1e-9
     return np.select([clear & inside & deep, clear & inside, clear & deep, clear], [0, 1, 2, 3], default=4)
+
+
+def physical_order(
+    grasps: GraspSet, scores: np.ndarray, model: ObjectModelPoints, support_height: float, reachable: np.ndarray
+) -> np.ndarray:
+    """Indices of `grasps`, best first, for the one grasp that is executed: predicted to score
+    (`scores` > 0) before not, since a lift earns nothing when the grasp scores 0; then within the
+    arm's reach (`reachable`) before not; then by `physical_tiers`; then by predicted score."""
+    tiers = physical_tiers(grasps, model, support_height) + 10 * ~np.asarray(reachable, dtype=bool)
+    tiers += 20 * (np.asarray(scores) <= 0)
+    return np.lexsort((-np.asarray(scores), tiers))
