@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import shutil
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,7 +16,9 @@ from pcrgn.agents import pcrgn_agent
 from pcrgn.cli import app
 from pcrgn.geometry.grasp_quality import ObjectModelPoints
 from pcrgn.grasp.dataset import capture, layout
-from pcrgn.grasp.dataset.collect import CollectConfig, collect, quota_plan
+from pcrgn.grasp.dataset import collect as collect_module
+from pcrgn.grasp.dataset.capture import Approach
+from pcrgn.grasp.dataset.collect import CollectConfig, collect, quota_plan, same_approach
 from pcrgn.grasp.dataset.transfer import LabelledModel, _box_surface, placed_grasps, scene_collision, transfer
 from pcrgn.grasp.labels.grid import GraspGrid
 from pcrgn.grasp.labels.score import label_object
@@ -143,6 +147,29 @@ def test_collection_resumes_and_refuses_other_settings(tiny_grasp_data):
     )
     with pytest.raises(ValueError, match="use another --out"):
         collect([0], out, other)
+
+
+def test_more_pieces_later_never_repeat_a_finished_pieces_views(tiny_grasp_data, tmp_path, monkeypatch):
+    """Asking for a third piece after two: when the plan for three holds one of the first two's
+    approaches at index 2 (here forced), that piece is skipped as repeated, not captured again."""
+    out, config, _, _ = tiny_grasp_data
+    copy = tmp_path / "more"
+    shutil.copytree(out, copy)
+    first = layout.piece_meta(layout.list_pieces(copy)[0])
+    again = Approach(first["episode_seed"], first["margin"], tuple(first["base"]), first["hand_turn_offset"])
+    real = collect_module.plan_approaches
+    monkeypatch.setattr(collect_module, "plan_approaches", lambda *a, **k: [*real(*a, **k)[:2], again])
+    scene = collect([0], copy, replace(config, pieces_per_object=3))["run"]["scenes"][0]
+    assert (scene["pieces"], scene["repeated"], scene["unreachable"]) == (0, 1, 0)
+    assert len(layout.list_pieces(copy)) == 2
+
+
+def test_same_approach_means_the_same_stopping_pose_and_hand_turn():
+    meta = {"base": [1.0, 2.0, np.pi - 0.001], "hand_turn_offset": 0.0}
+    assert same_approach(Approach(0, 0.3, (1.004, 2.0, -np.pi + 0.004)), meta)  # yaw wraps
+    assert not same_approach(Approach(0, 0.3, (1.02, 2.0, np.pi)), meta)
+    assert not same_approach(Approach(0, 0.3, (1.0, 2.0, np.pi - 0.05)), meta)
+    assert not same_approach(Approach(0, 0.3, (1.0, 2.0, np.pi), np.pi / 4), meta)
 
 
 def test_quota_plan_drops_a_category_once_its_pieces_are_planned():

@@ -25,7 +25,7 @@ import numpy as np
 
 from pcrgn.geometry.pointcloud import voxel_downsample
 from pcrgn.grasp.dataset import layout
-from pcrgn.grasp.dataset.capture import capture_piece, plan_approaches
+from pcrgn.grasp.dataset.capture import Approach, capture_piece, plan_approaches
 from pcrgn.grasp.dataset.transfer import LabelledModel, scene_collision, scene_model, transfer
 from pcrgn.grasp.labels import cache
 from pcrgn.grasp.labels.driver import PROTOTYPES_FILE, labels_for, object_model
@@ -157,7 +157,7 @@ def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
     prototypes = load_prototypes(labels_dir(out) / PROTOTYPES_FILE)
     targets = [i for i, o in enumerate(house.objects) if config.categories is None or o.category in config.categories]
     targets = targets[: config.objects_per_scene] if config.objects_per_scene else targets
-    written, skipped, unreachable = [], 0, 0
+    written, skipped, unreachable, repeated = [], 0, 0, 0
     for index in targets:
         placed = house.objects[index]
         instance = Instance(placed.category, int(placed.seed), tuple(world.scene.object_models[index].extents))
@@ -174,7 +174,15 @@ def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
         g_scene = model.labels.graspness(config.settings.fc_threshold, collision)
         g_object = model.labels.graspness(config.settings.fc_threshold)
         plan = plan_approaches(world, index, config.pieces_per_object)
+        finished = [
+            layout.piece_meta(layout.piece_dir(out, seed, index, j))
+            for j in range(config.pieces_per_object)
+            if j not in todo
+        ]
         for k in todo:
+            if k < len(plan) and any(same_approach(plan[k], meta) for meta in finished):
+                repeated += 1
+                continue
             capture = capture_piece(world, index, plan[k]) if k < len(plan) else None
             if capture is None or len(capture.target) == 0:
                 unreachable += 1
@@ -241,8 +249,22 @@ def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
         "categories": written,
         "skipped": skipped,
         "unreachable": unreachable,
+        "repeated": repeated,
         "seconds": time.perf_counter() - start,
     }
+
+
+def same_approach(approach: Approach, meta: dict) -> bool:
+    """Whether a finished piece (its `meta`) was taken from `approach`'s stopping pose (within 1 cm
+    and 0.01 rad) with the same hand-view turn: the same views. A plan for more pieces per object
+    can put an earlier plan's pose at another index (`plan_approaches` picks from more starts)."""
+    x, y, yaw = meta["base"]
+    turn = np.angle(np.exp(1j * (approach.pose[2] - yaw)))
+    return (
+        np.hypot(approach.pose[0] - x, approach.pose[1] - y) < 0.01
+        and abs(turn) < 0.01
+        and abs(approach.turn_offset - meta["hand_turn_offset"]) < 1e-9
+    )
 
 
 def _finished(out: Path, seed: int, index: int, piece: int, header: dict) -> bool:
@@ -345,9 +367,10 @@ def collect(
     summaries = []
     with job_progress(
         "grasp collect",
-        "{task.fields[pieces]} pieces, {task.fields[skipped]} done before, {task.fields[missed]} unreachable",
+        "{task.fields[pieces]} pieces, {task.fields[skipped]} done before, {task.fields[missed]} unreachable, "
+        "{task.fields[repeated]} repeating a finished piece's views",
     ) as progress:
-        bar = progress.add_task("scenes", total=len(seeds), pieces=0, skipped=0, missed=0)
+        bar = progress.add_task("scenes", total=len(seeds), pieces=0, skipped=0, missed=0, repeated=0)
         for summary in stream:
             summaries.append(summary)
             if on_scene:
@@ -358,6 +381,7 @@ def collect(
                 pieces=sum(s["pieces"] for s in summaries),
                 skipped=sum(s["skipped"] for s in summaries),
                 missed=sum(s["unreachable"] for s in summaries),
+                repeated=sum(s["repeated"] for s in summaries),
             )
     stats = {
         **dataset_stats(out),
