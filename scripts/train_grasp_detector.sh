@@ -11,6 +11,9 @@ pcrgn grasp labels --split train --out "$data/grasp_label" --workers "$workers"
 pcrgn grasp collect --split val --out "$data" --pieces 1 --objects-per-scene 8 --workers "$workers"
 pcrgn grasp collect --split train --out "$data" --pieces "${PIECES:-4}" --min-per-category "${QUOTA:-220}" \
   --workers "$workers"
+# The train houses hold only 52 pears: a fifth approach to each brings pear over 200 pieces.
+pcrgn grasp collect --split train --out "$data" --pieces 5 --categories pear --min-per-category "${QUOTA:-220}" \
+  --workers "$workers"
 # The shipped weights: a first run, then a second schedule from its best weights.
 pcrgn grasp train --data "$data" --out "${run}_first" --steps 3000 --eval-every 500 --val-limit 60 \
   --threads "${THREADS:-1}"
