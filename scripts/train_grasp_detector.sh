@@ -11,9 +11,12 @@ pcrgn grasp labels --split train --out "$data/grasp_label" --workers "$workers"
 pcrgn grasp collect --split val --out "$data" --pieces 1 --objects-per-scene 8 --workers "$workers"
 pcrgn grasp collect --split train --out "$data" --pieces "${PIECES:-4}" --min-per-category "${QUOTA:-220}" \
   --workers "$workers"
-# The train houses hold only 52 pears: a fifth approach to each brings pear over 200 pieces.
-pcrgn grasp collect --split train --out "$data" --pieces 5 --categories pear --min-per-category "${QUOTA:-220}" \
-  --workers "$workers"
+# A fifth approach for the categories the quota left under 200: pear (the train houses hold only
+# 52), then the boxes and the bottle (their approaches are more often unreachable).
+for categories in pear sugar_box,mustard_bottle,crackers_box; do
+  pcrgn grasp collect --split train --out "$data" --pieces 5 --categories "$categories" \
+    --min-per-category "${QUOTA:-220}" --workers "$workers"
+done
 # The shipped weights: a first run, then a second schedule from its best weights.
 pcrgn grasp train --data "$data" --out "${run}_first" --steps 3000 --eval-every 500 --val-limit 60 \
   --threads "${THREADS:-1}"
