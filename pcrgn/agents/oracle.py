@@ -16,7 +16,7 @@ from pcrgn.bench.protocol import Client
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
 from pcrgn.geometry.transforms import transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
-from pcrgn.grasp.physical import physical_tiers
+from pcrgn.grasp.physical import physical_order
 from pcrgn.sim.navigation import closest_pose, facing, near_point, near_rectangle
 from pcrgn.sim.robot import base_pose, grasps_within_reach
 
@@ -67,10 +67,9 @@ class OracleAgent(Agent):
         if len(candidates) == 0 or scores.max() <= 0:
             return
         if client.rules.physical:  # best score within reach and the most physically reliable tier
-            tiers = physical_tiers(candidates, model, float(world_points[:, 2].min()))
             x, y, yaw = client.base_pose()
-            tiers[~grasps_within_reach(candidates.hand_poses(), base_pose(x, y, yaw), client.robot)] += 10
-            order = np.lexsort((-scores, tiers))
+            reachable = grasps_within_reach(candidates.hand_poses(), base_pose(x, y, yaw), client.robot)
+            order = physical_order(candidates, scores, model, float(world_points[:, 2].min()), reachable)
         else:
             order = np.argsort(-scores, kind="stable")
         if client.submit_grasps(candidates[order[:1]]) <= 0:
