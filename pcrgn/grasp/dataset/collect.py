@@ -164,7 +164,9 @@ def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
         assignment = assign(instance, prototypes)
         model, key = _labelled(placed.category, assignment.prototype, out, config.settings)
         header = {**config.header(), "label_key": key}
-        todo = [k for k in range(config.pieces_per_object) if not _finished(out, seed, index, k, header)]
+        metas = (_finished_meta(out, seed, index, k, header) for k in range(config.pieces_per_object))
+        finished = {k: meta for k, meta in enumerate(metas) if meta is not None}
+        todo = [k for k in range(config.pieces_per_object) if k not in finished]
         if not todo:
             skipped += config.pieces_per_object
             continue
@@ -174,13 +176,8 @@ def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
         g_scene = model.labels.graspness(config.settings.fc_threshold, collision)
         g_object = model.labels.graspness(config.settings.fc_threshold)
         plan = plan_approaches(world, index, config.pieces_per_object)
-        finished = [
-            layout.piece_meta(layout.piece_dir(out, seed, index, j))
-            for j in range(config.pieces_per_object)
-            if j not in todo
-        ]
         for k in todo:
-            if k < len(plan) and any(same_approach(plan[k], meta) for meta in finished):
+            if k < len(plan) and any(same_approach(plan[k], meta) for meta in finished.values()):
                 repeated += 1
                 continue
             capture = capture_piece(world, index, plan[k]) if k < len(plan) else None
@@ -267,18 +264,19 @@ def same_approach(approach: Approach, meta: dict) -> bool:
     )
 
 
-def _finished(out: Path, seed: int, index: int, piece: int, header: dict) -> bool:
-    """Whether the piece exists with this header; ValueError when it exists with another."""
+def _finished_meta(out: Path, seed: int, index: int, piece: int, header: dict) -> dict | None:
+    """The piece's meta when it is finished with this header, None when it is not finished;
+    ValueError when it exists with another header."""
     meta = layout.piece_meta(layout.piece_dir(out, seed, index, piece))
     if meta is None:
-        return False
+        return None
     found = {k: meta.get(k) for k in header}
     if found != header:
         raise ValueError(
             f"{layout.piece_dir(out, seed, index, piece)} was made with {found}, not {header}: "
             "use another --out, or delete it (labels or settings changed)"
         )
-    return True
+    return meta
 
 
 def _collision(out, seed, index, model, assignment, rotation, position, key, world) -> np.ndarray:
