@@ -6,7 +6,7 @@ import numpy as np
 
 from pcrgn.geometry.grasp_quality import ObjectModelPoints
 from pcrgn.geometry.grasps import GraspSet
-from pcrgn.grasp.physical import physical_order, physical_tiers
+from pcrgn.grasp.physical import execution_tiers, physical_order, physical_tiers
 from tests.test_grasp_metric_cases import box_surface
 
 SIZE = (0.06, 0.06, 0.10)
@@ -51,3 +51,4 @@ def test_the_executed_grasp_is_one_that_scores_and_is_within_reach():
     reachable = np.array([True, False, True, True, True])
     order = physical_order(GraspSet(np.stack(rows)), scores, model, 0.0, reachable)
     assert list(order) == [4, 3, 2, 1, 0]
+    assert list(execution_tiers(GraspSet(np.stack(rows)), scores, model, 0.0, reachable)) == [20, 10, 3, 2, 2]

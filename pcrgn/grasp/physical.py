@@ -49,12 +49,20 @@ def physical_tiers(grasps: GraspSet, model: ObjectModelPoints, support_height: f
     return np.select([clear & inside & deep, clear & inside, clear & deep, clear], [0, 1, 2, 3], default=4)
 
 
+def execution_tiers(
+    grasps: GraspSet, scores: np.ndarray, model: ObjectModelPoints, support_height: float, reachable: np.ndarray
+) -> np.ndarray:
+    """(N,) the tier a grasp is executed by, lower is better: `physical_tiers`, plus 10 out of the
+    arm's reach (`reachable` False), plus 20 predicted to score 0 (`scores` <= 0), since a lift
+    earns nothing when the grasp scores 0."""
+    tiers = physical_tiers(grasps, model, support_height) + 10 * ~np.asarray(reachable, dtype=bool)
+    return tiers + 20 * (np.asarray(scores) <= 0)
+
+
 def physical_order(
     grasps: GraspSet, scores: np.ndarray, model: ObjectModelPoints, support_height: float, reachable: np.ndarray
 ) -> np.ndarray:
-    """Indices of `grasps`, best first, for the one grasp that is executed: predicted to score
-    (`scores` > 0) before not, since a lift earns nothing when the grasp scores 0; then within the
-    arm's reach (`reachable`) before not; then by `physical_tiers`; then by predicted score."""
-    tiers = physical_tiers(grasps, model, support_height) + 10 * ~np.asarray(reachable, dtype=bool)
-    tiers += 20 * (np.asarray(scores) <= 0)
+    """Indices of `grasps`, best first, for the one grasp that is executed: by `execution_tiers`,
+    then by predicted score."""
+    tiers = execution_tiers(grasps, scores, model, support_height, reachable)
     return np.lexsort((-np.asarray(scores), tiers))

@@ -3,8 +3,9 @@
 Each episode is run with PCRGN under physical rules up to and past its grasp; then the top
 candidates of its own physical order (`physical.physical_order` on its observed cloud) are each
 executed again in MuJoCo, from a reset scene with the base where PCRGN stood. Each try records
-the candidate's tier on the observed cloud and on the true model, its predicted and true scores,
-and whether it lifted: how often the first choice lifts, and how often a later one would have.
+the candidate's execution tier on the observed cloud, its `physical_tiers` on the true model,
+its predicted and true scores, and whether it lifted: how often the first choice lifts, and how
+often a later one would have.
 `python -m pcrgn.runner.pick_study --pairs 64:0,65:0 --top 8 --out out/pick_study.json`
 """
 
@@ -18,9 +19,8 @@ import numpy as np
 
 from pcrgn.agents.pcrgn_agent import PcrgnAgent
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
-from pcrgn.geometry.transforms import make_pose, transform_points
 from pcrgn.grasp.detector import observed_surface
-from pcrgn.grasp.physical import physical_order, physical_tiers
+from pcrgn.grasp.physical import execution_tiers, physical_order, physical_tiers
 from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.robot import ReachError, base_pose, grasps_within_reach
 from pcrgn.sim.world import World
@@ -46,12 +46,11 @@ def study_episode(world: World, scene_seed: int, episode_seed: int, top: int) ->
     reachable = grasps_within_reach(grasps.hand_poses(), base_pose(x, y, yaw), world.config.robot)
     observed = observed_surface(request)
     order = physical_order(grasps, scores, observed, request.support_height, reachable)[:top]
-    tiers = physical_tiers(grasps[order], observed, request.support_height) + 10 * ~reachable[order]
+    tiers = execution_tiers(grasps[order], scores[order], observed, request.support_height, reachable[order])
     target = record["target"]["index"]
     world.reset(scene_seed, episode_seed)
     position, rotation = world.scene.object_pose(target)
-    points, normals = world.scene.object_models[target].surface_points()
-    true = ObjectModelPoints(transform_points(make_pose(rotation, position), points), normals @ rotation.T)
+    true = ObjectModelPoints.posed(*world.scene.object_models[target].surface_points(), rotation, position)
     true_tiers = physical_tiers(grasps[order], true, float(true.points[:, 2].min()))
     true_scores = grasp_scores(grasps[order], true).score
     tries = []
