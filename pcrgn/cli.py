@@ -619,6 +619,7 @@ def grasp_eval(
     weights: Path = typer.Option(None, help="Grasp network weights for the learned detectors (default: shipped)."),
     limit: int = typer.Option(100, min=1, help="Pieces scored (the first ones of those houses)."),
     out: Path = typer.Option(Path("out/grasp_eval.json"), help="JSON with every piece's scores and the summary."),
+    picture: Path = typer.Option(None, help="PNG: each detector's grasps on the most cluttered pieces (Figure 4)."),
 ) -> None:
     """Score detectors on pieces as an episode scores a submission (MRGNC), hand views and head view alone."""
     import json
@@ -631,6 +632,8 @@ def grasp_eval(
     names = [n.strip() for n in detectors.split(",") if n.strip()]
     scenes = _scene_seeds(split, seeds)
     writable_file(out)
+    if picture is not None:
+        writable_file(picture, "--picture")
     try:
         chosen = {n: make_detector(n, weights) for n in names}
         with Progress() as bar:
@@ -644,12 +647,17 @@ def grasp_eval(
     out.write_text(
         json.dumps({"command": "pcrgn grasp eval", "weights": str(weights) if weights else None, **result}, indent=1)
     )
-    for key, cell in result["summary"].items():
-        typer.echo(
-            f"{key:28s} mean score {cell['mean_score']:5.1f}  zero {cell['zero_share']:4.0%}  "
-            f"median {cell['median_seconds'] * 1000:7.1f} ms"
-        )
-    typer.echo(f"wrote {out}")
+    for group, summary in (("all", result["summary"]), ("cluttered", result["cluttered"]["summary"])):
+        for key, cell in summary.items():
+            typer.echo(
+                f"{group:9s} {key:40s} mean score {cell['mean_score']:5.1f}  zero {cell['zero_share']:4.0%}  "
+                f"median {cell['median_seconds'] * 1000:7.1f} ms"
+            )
+    typer.echo(f"{result['cluttered']['pieces']} of {result['pieces']} pieces cluttered; wrote {out}")
+    if picture is not None:
+        from pcrgn.grasp.learned.report import save_detector_picture
+
+        typer.echo(f"wrote {save_detector_picture(data, chosen, result, picture)}")
 
 
 if __name__ == "__main__":

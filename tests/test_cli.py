@@ -217,6 +217,11 @@ def test_grasp_collect_refuses_bad_camera_sizes(camera: str, tmp_path) -> None:
     assert "--camera" in _fails(["grasp", "collect", "--seeds", "0", "--out", str(tmp_path), "--camera", camera])
 
 
+def test_grasp_eval_refuses_a_picture_that_is_a_folder_before_any_work(tmp_path) -> None:
+    line = _fails(["grasp", "eval", "--data", str(tmp_path), "--seeds", "0", "--picture", str(tmp_path)])
+    assert "--picture" in line and "is a folder" in line
+
+
 def test_grasp_eval_names_an_unknown_detector(tmp_path) -> None:
     line = _fails(["grasp", "eval", "--data", str(tmp_path), "--seeds", "0", "--detectors", "magic"])
     assert "unknown grasp detector 'magic'" in line

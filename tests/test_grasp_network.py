@@ -223,6 +223,41 @@ def test_detectors_side_by_side_are_scored_as_episodes_score_them(tiny_grasp_dat
         evaluate_detectors(data, {"analytic": AntipodalDetector()}, [99], limit=1)
 
 
+def test_clearance_is_the_gap_to_the_nearest_point_above_the_support():
+    """The corners of a 2 cm target cube on a table at height 0: table points are not background; a
+    wall point 7 cm beyond the cube's face is, at its distance to the nearest corner (7, 1 and
+    0.5 cm along the axes); without one there is no clearance (None)."""
+    from pcrgn.grasp.detector import GraspRequest
+    from pcrgn.grasp.learned.report import clearance
+
+    target = np.array([[x, y, z] for x in (0.0, 0.02) for y in (0.0, 0.02) for z in (0.0, 0.02)])
+    table = np.array([[0.1, 0.0, 0.0], [0.03, 0.01, 0.005]])
+    wall = np.array([[0.09, 0.01, 0.015]])
+    assert clearance(GraspRequest(target, table, support_height=0.0)) is None
+    gap = clearance(GraspRequest(target, np.r_[table, wall], support_height=0.0))
+    assert gap == pytest.approx(np.linalg.norm([0.07, 0.01, 0.005]))
+
+
+def test_cluttered_summary_keeps_the_pieces_near_background(tiny_grasp_data, tmp_path):
+    """Of pieces 5 cm, 20 cm and nothing away from background, only the first is cluttered; the
+    picture of the most cluttered pieces is drawn for every detector."""
+    from pcrgn.grasp.detector import AntipodalDetector
+    from pcrgn.grasp.learned.report import evaluate_detectors, save_detector_picture, summarise_cluttered
+
+    def row(gap, score):
+        cell = {"score": score, "seconds": 0.1, "candidates": 3}
+        return {"clearance": gap, "net/hand": cell, "net/head": cell}
+
+    summary = summarise_cluttered([row(0.05, 40.0), row(0.2, 10.0), row(None, 0.0)], ["net"])
+    assert summary["pieces"] == 1 and summary["summary"]["net/hand"]["mean_score"] == 40.0
+    assert summarise_cluttered([row(None, 0.0)], ["net"]) == {"clearance_below": 0.1, "pieces": 0, "summary": {}}
+    data, *_ = tiny_grasp_data
+    detectors = {"analytic": AntipodalDetector()}
+    result = evaluate_detectors(data, detectors, [0], limit=2)
+    path = save_detector_picture(data, detectors, result, tmp_path / "grid.png", pieces=2)
+    assert path.stat().st_size > 10_000
+
+
 def test_scene_input_samples_target_and_scene_at_one_density(tiny_grasp_data):
     """GSNet's input (the ablation): a 5 x 5 cm target patch at 1 mm among 20 x 20 cm of scene at
     5 mm: at one density the target is about 100 of 1,700 cells, so it gets a small share of the

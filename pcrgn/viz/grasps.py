@@ -105,6 +105,50 @@ def save_grasp_view(
     return path
 
 
+def save_detector_grid(
+    path: Path,
+    pieces: list[tuple[str, np.ndarray, np.ndarray]],
+    results: dict[str, list[tuple[GraspSet, np.ndarray]]],
+    count: int = 5,
+    dpi: int = 110,
+) -> Path:
+    """The paper's Figure 4 as a grid: a row per piece (title, target, scene), a column per detector,
+    each panel the target among its surroundings (10 cm beyond it on each side) with the detector's
+    `count` best distinct grasps coloured by predicted score (red high, blue low);
+    `results[name][row]` is (grasps, scores)."""
+    names = list(results)
+    fig = plt.figure(figsize=(3.6 * len(names) + 0.8, 3.4 * len(pieces)), dpi=dpi)
+    scale = ScalarMappable(Normalize(0.0, MAX_SCORE), SCORE_MAP)
+    axes = []
+    for row, (title, target, scene) in enumerate(pieces):
+        centre = target.mean(axis=0)
+        half = float(np.ptp(target, axis=0).max()) / 2 + 0.1  # wide enough to show what stands beside it
+        near = scene[np.all(np.abs(scene - centre) < half, axis=1)] if len(scene) else scene
+        near = near[:: max(1, len(near) // 2000)]
+        shown = target[:: max(1, len(target) // 2500)]
+        for column, name in enumerate(names):
+            grasps, scores = results[name][row]
+            keep = distinct_grasps(grasps, scores, count) if len(grasps) else np.zeros(0, dtype=int)
+            ax = fig.add_subplot(len(pieces), len(names), row * len(names) + column + 1, projection="3d")
+            axes.append(ax)
+            if len(near):
+                ax.scatter(*near.T, s=1.0, c="#8a8a8a", alpha=0.5)
+            ax.scatter(*shown.T, s=0.8, c="#5a8f5a", alpha=0.6)
+            colours = scale.to_rgba(np.asarray(scores)[keep])
+            for index, line in enumerate(gripper_lines(grasps[keep])):
+                ax.plot(*line.T, color=colours[index // 2], lw=1.8)
+            frame_view(ax, centre, half, 30, -60)
+            for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # many small panels: the cube's size is in the caption
+                axis.set_ticklabels([])
+                axis.label.set_visible(False)
+            ax.set_title(f"{name}\n{title}" if row == 0 else title, fontsize=7)
+    bar = fig.colorbar(scale, ax=axes, fraction=0.015, pad=0.02)
+    bar.set_label("predicted grasp score (0-50)", fontsize=8)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def frame_view(ax, centre: np.ndarray, half: float, elev: float, azim: float) -> None:
     """A 3-D axis on the cube of half-side `half` around `centre`, seen from (elev, azim), in metres."""
     ax.set_box_aspect((1, 1, 1))

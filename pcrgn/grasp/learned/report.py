@@ -6,6 +6,11 @@ builds them (the support height from the target's lowest points), and its submis
 (`choose_submission`) is scored exactly as an episode scores it under MRGNC rules: the mean of
 `mean_grasp_score` on the instance's true model at its pose. Times are wall seconds per call, all
 detectors in one run after a warm-up call each, so their ratios compare on a shared machine.
+
+Each piece also records its clearance: how far the target is from the nearest observed point that
+stands above the support (another object, a wall, a shelf's side). The summary repeats itself on
+the pieces closer than `CLUTTER_CLEARANCE` to such a point, the cluttered background on which the
+paper compares its input (FPS on the target) with GSNet's (the whole scene).
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, mean_grasp_score
 from pcrgn.grasp.dataset import layout
@@ -22,6 +28,18 @@ from pcrgn.grasp.labels.driver import object_model
 from pcrgn.grasp.labels.grid import LabelSettings
 
 VIEWS = ("hand", "head")
+CLUTTER_CLEARANCE = 0.10
+"""m: a piece is cluttered when an observed point above its support lies this close to the target."""
+ABOVE_SUPPORT = 0.01
+"""m: scene points higher than this over the support height are background, not the support itself."""
+
+
+def clearance(request: GraspRequest) -> float | None:
+    """Metres from the target's points to the nearest scene point above the support (None: none seen)."""
+    background = request.scene[request.scene[:, 2] > request.support_height + ABOVE_SUPPORT]
+    if not len(background) or not len(request.target):
+        return None
+    return float(cKDTree(background).query(request.target)[0].min())
 
 
 def piece_requests(piece: layout.Piece) -> dict[str, GraspRequest]:
@@ -63,7 +81,11 @@ def evaluate_detectors(
     for i, directory in enumerate(pieces):
         piece = layout.load_piece(directory)
         model, requests = true_model(piece), piece_requests(piece)
-        row = {"piece": str(directory.relative_to(data)), "category": piece.meta["category"]}
+        row = {
+            "piece": str(directory.relative_to(data)),
+            "category": piece.meta["category"],
+            "clearance": clearance(requests["hand"]),
+        }
         for name, detector in detectors.items():
             for view in VIEWS:
                 started = time.perf_counter()
@@ -78,6 +100,7 @@ def evaluate_detectors(
         "scene_seeds": sorted(wanted),
         "pieces": len(rows),
         "summary": summarise(rows, list(detectors)),
+        "cluttered": summarise_cluttered(rows, list(detectors)),
         "rows": rows,
     }
 
@@ -98,3 +121,30 @@ def summarise(rows: list[dict], names: list[str]) -> dict:
                 f"time_ratio_to_{names[0]}": median / base if base > 0 else None,
             }
     return out
+
+
+def summarise_cluttered(rows: list[dict], names: list[str]) -> dict:
+    """`summarise` over the pieces closer than `CLUTTER_CLEARANCE` to background, with their count."""
+    cluttered = [r for r in rows if r["clearance"] is not None and r["clearance"] < CLUTTER_CLEARANCE]
+    return {
+        "clearance_below": CLUTTER_CLEARANCE,
+        "pieces": len(cluttered),
+        "summary": summarise(cluttered, names) if cluttered else {},
+    }
+
+
+def save_detector_picture(data: Path, detectors: dict[str, GraspDetector], result: dict, path: Path, pieces: int = 3):
+    """The paper's Figure 4 for an evaluation `result`: its `pieces` most cluttered pieces (the
+    smallest clearance first), each detector's best distinct grasps on the fused hand views."""
+    from pcrgn.viz.grasps import save_detector_grid
+
+    by_clearance = sorted(result["rows"], key=lambda r: float("inf") if r["clearance"] is None else r["clearance"])
+    chosen, drawn = by_clearance[:pieces], []
+    grids: dict[str, list] = {name: [] for name in detectors}
+    for row in chosen:
+        request = piece_requests(layout.load_piece(data / row["piece"]))["hand"]
+        away = "no background" if row["clearance"] is None else f"{row['clearance'] * 100:.0f} cm clear"
+        drawn.append((f"{row['category']} ({away})", request.target, request.scene))
+        for name, detector in detectors.items():
+            grids[name].append(detector.detect(request, np.random.default_rng(0)))
+    return save_detector_grid(path, drawn, grids)
