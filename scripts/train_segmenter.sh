@@ -10,7 +10,10 @@ pcrgn seg collect --split train --out "$data/seg_train" --workers "${WORKERS:-1}
 pcrgn seg collect --split val --out "$data/seg_val" --workers "${WORKERS:-1}"
 pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "$run" --steps 5000 --batch-size 8 \
   --threads "${THREADS:-1}"
-# A second cosine schedule from the first run's best weights (the shipped model's second run).
+# A second cosine schedule from the first run's best weights, then a third from the second's
+# (the shipped weights are the third's best).
 pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "${run}_cont" --steps 4000 --batch-size 8 \
   --lr 1e-3 --seed 1 --init "$run/best.pt" --threads "${THREADS:-1}"
-pcrgn seg export --weights "${run}_cont/best.pt" --val "$data/seg_val"
+pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "${run}_cont2" --steps 7000 --batch-size 8 \
+  --lr 1e-3 --seed 2 --init "${run}_cont/best.pt" --threads "${THREADS:-1}"
+pcrgn seg export --weights "${run}_cont2/best.pt" --val "$data/seg_val"

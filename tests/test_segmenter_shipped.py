@@ -21,10 +21,11 @@ from pcrgn.sim.world import World
 
 GOLDEN_SCENE, GOLDEN_VIEWS = 64, tuple(range(0, 50, 5))
 """Ten views of the first val scene, as the benchmark renders them (no randomisation)."""
-MEAN_IOU_BAR = 0.53
+MEAN_IOU_BAR = 0.68
 """Mean, over the object instances of those views, of the best same-category mask IoU (a missed
-instance counts 0). Measured for the shipped weights: 0.58 over 24 instances (16 found, at IoU
-0.70-0.98; 8 missed); the weights before them measured 0.50 (14 found)."""
+instance counts 0). Measured for the shipped weights (third schedule): 0.73 over 24 instances
+(20 found, at IoU 0.74-0.97; 4 missed); the second schedule's weights measured 0.58 (16 found),
+the first's 0.50 (14 found)."""
 
 
 def test_the_shipped_files_match_their_manifests() -> None:
@@ -71,12 +72,15 @@ def test_detections_at_the_agents_resolution(golden_views) -> None:
     detections = segmenter.detect(frame)
     assert detections and all(d.mask.shape == (480, 640) and d.category in SEG_CATEGORIES for d in detections)
     assert all(0.0 < d.score <= 1.0 and d.instance_id is None for d in detections)
+    weak = segmenter.candidates(frame, 0.05)  # what a close look weighs: the detections and weaker ones
+    assert len(weak) >= len(detections) and all(d.score >= 0.05 for d in weak)
+    assert {(d.category, round(d.score, 6)) for d in detections} <= {(d.category, round(d.score, 6)) for d in weak}
 
 
 SEARCH_SCENE = 65
-"""A val scene whose target (a mug) the shipped weights find on the normal track; in scene 64
-they declare the banana from a false detection 2.24 m away (the val split's normal track:
-12 of 16 finished, 2 search failures)."""
+"""A val scene whose target (a mug) the shipped weights find on the normal track, and the close
+look confirms (the val split's normal track, three episodes a house: 43 of 48 finished, no
+search failure)."""
 
 
 def test_pcrgn_finds_the_target_on_the_normal_track_without_ground_truth(full_world) -> None:

@@ -8,6 +8,10 @@ views of the target, fused with the head views; the grasp detector on that cloud
 few grasps submitted. Placement: a table of the goal room from the object map (or found by
 looking around there), a pose within reach of it, and the request. A failed step is retried
 another way (another view, another goal) while time remains.
+
+With a learned segmenter, what the map holds may be a false detection seen from afar: before
+declaring arrival at a target or placing at a table, the robot looks straight at it from where
+it stopped, and goes on searching if its category is not seen there again.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ from pcrgn.search.priors import load_priors
 from pcrgn.search.rspc import RSPC, approach_pose
 from pcrgn.sim.navigation import cell_centres, closest_pose, facing
 from pcrgn.sim.planner import UnreachableGoal
-from pcrgn.sim.robot import ReachError, base_pose, grasps_within_reach
+from pcrgn.sim.robot import ReachError, aim_head, base_pose, grasps_within_reach
 
 ROOM_PANS = (0.0, 0.8, 1.6, 2.4, -0.8, -1.6, -2.4)
 FURNITURE_PANS = (0.0, 0.7, -0.7)
@@ -51,6 +55,14 @@ PHYSICAL_MARGIN = 0.55
 """Under physical rules, how far inside the search radius the robot stops, when it can (m)."""
 PLACE_DISTANCE = 1.1
 """How close (2-D) to the goal table the robot stops to place (m); the rule allows 1.5."""
+CONFIRM_DISTANCE = 0.15
+"""A close look confirms an object of the map when a detection of its category comes this near
+its cloud (m)..."""
+CONFIRM_SCORE = 0.2
+"""...at a score of at least this, below the map's own bar (the segmenter's 0.3): from close up,
+the true targets of val episodes scored 0.29-0.86 and the false ones 0-0.18."""
+PLACE_TRIES = 8
+"""Tables tried or rooms entered at most while placing."""
 HAND_VIEWS = ((0.0, 0.28, 0.16), (1.0, 0.25, 0.16), (-1.0, 0.25, 0.16), (np.pi, 0.25, 0.12))
 """Hand-camera viewpoints around the target: (turn about it from the robot's side, rad;
 height above it, m; distance out from it, m). The last looks back from beyond the target,
@@ -93,6 +105,8 @@ class PcrgnAgent(Agent):
     def reset(self, task) -> None:
         super().reset(task)
         self.rng = np.random.default_rng([self.seed, task.scene_seed, task.episode_seed])
+        self.rejected: set[int] = set()
+        """Keys of map objects a close look did not confirm."""
 
     # ----- the state machine ------------------------------------------------------------------
     def run(self, client: Client) -> None:
@@ -119,11 +133,14 @@ class PcrgnAgent(Agent):
         while self.client.time_left() > 60:
             target = self._target(room)
             if target is not None and self._approach(target):
-                return target
+                if self._confirmed(target):
+                    return target
+                self.rejected.add(target.key)
+                continue
             search.update(self.perception.map)
             goal = search.next_goal(self._xy())
             if goal is None:
-                return target
+                return target or self._last_resort(room)
             try:
                 self.client.move_to(goal.x, goal.y, goal.yaw)
             except UnreachableGoal:
@@ -132,7 +149,7 @@ class PcrgnAgent(Agent):
                 ROOM_PANS if goal.reason == "explore" else FURNITURE_PANS,
                 ROOM_TILT if goal.reason == "explore" else FURNITURE_TILT,
             )
-        return self._target(room)
+        return self._target(room) or self._last_resort(room)
 
     def grasp(self, target: ObservedObject) -> float:
         """Close views with the hand camera, then the detector on the fused cloud; submit."""
@@ -166,13 +183,24 @@ class PcrgnAgent(Agent):
         """Drive to a goal-room table and request placement."""
         self.client.stow_hand()
         room = self.rooms[self.task.goal_room]
-        for attempt in range(3):
-            tables = [t for t in self.perception.map.objects("table") if self._inside(t.centroid, room)]
+        entered = 0
+        for _ in range(PLACE_TRIES):
+            if entered == 3:
+                break
+            tables = [
+                t
+                for t in self.perception.map.objects("table")
+                if self._inside(t.centroid, room) and t.key not in self.rejected
+            ]
             if tables:
                 table = min(tables, key=lambda t: np.linalg.norm(t.centroid[:2] - np.array(self._xy())))
                 if self._go_near_table(table):
-                    return self.client.request_place()
-            self._enter(room, explore=attempt)
+                    if self._confirmed(table):
+                        return self.client.request_place()
+                    self.rejected.add(table.key)
+                    continue
+            self._enter(room, explore=entered)
+            entered += 1
         return self.client.request_place()
 
     # ----- perception -------------------------------------------------------------------------
@@ -198,12 +226,39 @@ class PcrgnAgent(Agent):
         self.perception.observe(frame, self.client.time(), detections)
         return frame, detections
 
-    def _target(self, room) -> ObservedObject | None:
-        """The largest target-category object seen inside the target room."""
+    def _target(self, room, rejected_too: bool = False) -> ObservedObject | None:
+        """The largest target-category object seen inside the target room (of those a close look
+        did not reject, unless `rejected_too`)."""
         candidates = [
-            o for o in self.perception.map.objects(self.task.target_category) if self._inside(o.centroid, room)
+            o
+            for o in self.perception.map.objects(self.task.target_category)
+            if self._inside(o.centroid, room) and (rejected_too or o.key not in self.rejected)
         ]
         return max(candidates, key=lambda o: len(o.points)) if candidates else None
+
+    def _last_resort(self, room) -> ObservedObject | None:
+        """With the search over and no candidate left, the best one a close look rejected,
+        approached again (a true target can score low from close up)."""
+        target = self._target(room, rejected_too=True)
+        if target is not None:
+            self._approach(target)
+        return target
+
+    def _confirmed(self, obj: ObservedObject) -> bool:
+        """Does a close look from here see `obj`'s category again, near its cloud? Always with
+        ground-truth masks (they make no false detections); with a learned segmenter, the head
+        looks straight at the object and its candidate detections of that category are tested."""
+        if self.segmenter.needs_ground_truth:
+            return True
+        self.client.look(*aim_head(self.client.base_pose(), obj.centroid, self.client.robot))
+        frame, _ = self._observe("head")
+        seen = np.isfinite(frame.depth)
+        for detection in self.segmenter.candidates(frame, CONFIRM_SCORE):
+            if detection.category == obj.category:
+                cloud = masked_cloud(frame, detection.mask & seen)
+                if len(cloud) and obj.tree.query(cloud)[0].min() < CONFIRM_DISTANCE:
+                    return True
+        return False
 
     def _hand_views(self, target: ObservedObject) -> HandViews:
         """Look at the target with the hand camera from several sides (the far one included,

@@ -39,6 +39,11 @@ class Segmenter(ABC):
     def detect(self, frame: Frame) -> list[Detection]:
         """The instances seen in `frame`."""
 
+    def candidates(self, frame: Frame, min_score: float) -> list[Detection]:
+        """The instances seen in `frame` down to `min_score`, for checks that weigh weak evidence
+        (a segmenter without scores gives `detect`'s)."""
+        return self.detect(frame)
+
 
 class GroundTruthSegmenter(Segmenter):
     """The simulator's instance segmentation, as MRGNC's easy mode gives it."""

@@ -80,6 +80,17 @@ def head_pose(base: np.ndarray, pan: float, tilt: float, config: RobotConfig) ->
     return base @ local
 
 
+def aim_head(base: tuple[float, float, float], point: np.ndarray, config: RobotConfig) -> tuple[float, float]:
+    """(pan, tilt) that centres `point` in the head camera from the base pose (x, y, yaw), clipped
+    to the head's range (positive tilt looks down)."""
+    x, y, yaw = base
+    dx, dy = point[0] - x, point[1] - y
+    pan = float((np.arctan2(dy, dx) - yaw + np.pi) % (2 * np.pi) - np.pi)
+    tilt = float(np.arctan2(config.head_height - point[2], np.hypot(dx, dy)))
+    limit = config.pan_limit - 1e-6
+    return float(np.clip(pan, -limit, limit)), float(np.clip(tilt, *config.tilt_range))
+
+
 def stowed_hand_pose(base: np.ndarray, config: RobotConfig) -> np.ndarray:
     """The hand's rest pose: in front of the base, approach axis 45 degrees down."""
     c = np.sqrt(0.5)

@@ -23,6 +23,7 @@ from pcrgn.geometry.transforms import make_pose
 from pcrgn.grasp.normals import estimate_normals
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
+from pcrgn.sim.robot import aim_head
 
 # The agent's own constants (pcrgn/agents/pcrgn_agent.py; copied, since grasp must not import
 # agents; tests/test_grasp_dataset.py checks they stay equal).
@@ -67,16 +68,6 @@ def hand_view_poses(centre: np.ndarray, base_xy, turn_offset: float = 0.0) -> li
         closing /= np.linalg.norm(closing)
         poses.append(make_pose(np.stack([approach, closing, np.cross(approach, closing)], axis=1), eye))
     return poses
-
-
-def aim_head(world, point: np.ndarray) -> tuple[float, float]:
-    """(pan, tilt) that centres `point` in the head camera from the current base pose, clipped."""
-    robot = world.config.robot
-    x, y, yaw = world.base
-    dx, dy = point[0] - x, point[1] - y
-    pan = float((np.arctan2(dy, dx) - yaw + np.pi) % (2 * np.pi) - np.pi)
-    tilt = float(np.arctan2(robot.head_height - point[2], np.hypot(dx, dy)))
-    return float(np.clip(pan, -robot.pan_limit + 1e-6, robot.pan_limit - 1e-6)), float(np.clip(tilt, *robot.tilt_range))
 
 
 def _target_mask(frame: Frame, instance_id: int) -> np.ndarray:
@@ -152,7 +143,7 @@ def capture_piece(world, object_index: int, approach: Approach) -> Capture | Non
         world.move_to(*pose)
     except UnreachableGoal:
         return None
-    world.look(*aim_head(world, centre))
+    world.look(*aim_head(world.base, centre, world.config.robot))
     head = world.sensors("head", segmentation=True)
     mask = _target_mask(head, instance)
     head_target = masked_cloud(head, mask)

@@ -8,6 +8,7 @@ not the binary masks, so edges stay smooth).
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -118,8 +119,14 @@ class LearnedSegmenter(Segmenter):
         return detect(self.outputs(rgb), self.model.anchors, rgb.shape[:2], self.postprocess)[0]
 
     def detect(self, frame: Frame) -> list[Detection]:
+        return self._detections(frame, self.postprocess)
+
+    def candidates(self, frame: Frame, min_score: float) -> list[Detection]:
+        return self._detections(frame, replace(self.postprocess, score_threshold=min_score))
+
+    def _detections(self, frame: Frame, postprocess: PostprocessConfig) -> list[Detection]:
         started = time.perf_counter()
-        found = self.instances(frame.rgb)
+        found = detect(self.outputs(frame.rgb), self.model.anchors, frame.rgb.shape[:2], postprocess)[0]
         self.seconds.append(time.perf_counter() - started)
         return [
             Detection(SEG_CATEGORIES[int(c)], m, float(s)) for c, s, m in zip(found.classes, found.scores, found.masks)
