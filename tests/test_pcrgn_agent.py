@@ -1,4 +1,4 @@
-"""PCRGN's close look before it commits to a target or a table (`PcrgnAgent._confirmed`)."""
+"""PCRGN's close look before it commits to a target or a table (`PcrgnAgent._close_look`)."""
 
 from __future__ import annotations
 
@@ -61,19 +61,22 @@ def _apple(centre: tuple[float, float, float], key: int = 0) -> ObservedObject:
 
 
 def test_a_close_look_confirms_what_it_sees_again_and_rejects_what_it_does_not() -> None:
-    """The apple the look sees lies at about (0, 0, 1): a map apple there is confirmed, one 1 m
-    to the side is not, and a map bowl at the seen apple is not (another category)."""
+    """The apple the look sees is the wall's 8 x 8 central pixels, 1 m ahead: a map apple there is
+    confirmed with those 64 points, one 1 m to the side is not, nor a map bowl at the seen apple
+    (another category)."""
     agent, client = _agent(_Wall())
-    assert agent._confirmed(_apple((0.0, 0.0, 1.0)))
-    assert len(client.looks) == 1
-    assert not agent._confirmed(_apple((1.0, 0.0, 1.0), key=5))
+    seen = agent._close_look(_apple((0.0, 0.0, 1.0)))
+    assert len(client.looks) == 1 and seen is not None
+    assert len(seen) == 64 and np.allclose(seen[:, 2], 1.0) and np.abs(seen[:, :2]).max() < 0.08
+    assert agent._close_look(_apple((1.0, 0.0, 1.0), key=5)) is None
     bowl = ObservedObject(7, "bowl", _apple((0.0, 0.0, 1.0)).points, 0.0, 2)
-    assert not agent._confirmed(bowl)
+    assert agent._close_look(bowl) is None
 
 
 def test_ground_truth_masks_are_trusted_without_a_look() -> None:
     agent, client = _agent(GroundTruthSegmenter())
-    assert agent._confirmed(_apple((5.0, 5.0, 0.5))) and client.looks == []
+    apple = _apple((5.0, 5.0, 0.5))
+    assert agent._close_look(apple) is apple.points and client.looks == []
 
 
 def test_the_head_aims_at_a_point() -> None:

@@ -133,7 +133,7 @@ class PcrgnAgent(Agent):
         while self.client.time_left() > 60:
             target = self._target(room)
             if target is not None and self._approach(target):
-                if self._confirmed(target):
+                if self._close_look(target) is not None:
                     return target
                 self.rejected.add(target.key)
                 continue
@@ -194,11 +194,15 @@ class PcrgnAgent(Agent):
             ]
             if tables:
                 table = min(tables, key=lambda t: np.linalg.norm(t.centroid[:2] - np.array(self._xy())))
-                if self._go_near_table(table):
-                    if self._confirmed(table):
-                        return self.client.request_place()
-                    self.rejected.add(table.key)
-                    continue
+                if self._go_near_table(table.points, room):
+                    seen = self._close_look(table)
+                    if seen is None:
+                        self.rejected.add(table.key)
+                        continue
+                    far = np.linalg.norm(seen[:, :2] - np.array(self._xy()), axis=1).min() >= PLACE_DISTANCE
+                    if far and not self.segmenter.needs_ground_truth:
+                        self._go_near_table(seen, room)  # the close look's table, not the far view's
+                    return self.client.request_place()
             self._enter(room, explore=entered)
             entered += 1
         return self.client.request_place()
@@ -244,21 +248,22 @@ class PcrgnAgent(Agent):
             self._approach(target)
         return target
 
-    def _confirmed(self, obj: ObservedObject) -> bool:
-        """Does a close look from here see `obj`'s category again, near its cloud? Always with
-        ground-truth masks (they make no false detections); with a learned segmenter, the head
-        looks straight at the object and its candidate detections of that category are tested."""
+    def _close_look(self, obj: ObservedObject) -> np.ndarray | None:
+        """Does a close look from here see `obj`'s category again, near its cloud? The cloud it
+        sees there (its dominant cluster), or None. With ground-truth masks (no false
+        detections) `obj`'s own points, without a look; with a learned segmenter, the head looks
+        straight at the object and its candidate detections of that category are tested."""
         if self.segmenter.needs_ground_truth:
-            return True
+            return obj.points
         self.client.look(*aim_head(self.client.base_pose(), obj.centroid, self.client.robot))
         frame, _ = self._observe("head")
-        seen = np.isfinite(frame.depth)
+        valid = np.isfinite(frame.depth)
         for detection in self.segmenter.candidates(frame, CONFIRM_SCORE):
             if detection.category == obj.category:
-                cloud = masked_cloud(frame, detection.mask & seen)
+                cloud = masked_cloud(frame, detection.mask & valid)
                 if len(cloud) and obj.tree.query(cloud)[0].min() < CONFIRM_DISTANCE:
-                    return True
-        return False
+                    return cloud[dominant_cluster(cloud)] if len(cloud) >= 30 else cloud
+        return None
 
     def _hand_views(self, target: ObservedObject) -> HandViews:
         """Look at the target with the hand camera from several sides (the far one included,
@@ -330,11 +335,17 @@ class PcrgnAgent(Agent):
         self.client.move_to(goal[0], goal[1], facing(goal, centre))
         self.look_around(ROOM_PANS, ROOM_TILT)
 
-    def _go_near_table(self, table: ObservedObject) -> bool:
+    def _go_near_table(self, points: np.ndarray, room) -> bool:
+        """Stop within PLACE_DISTANCE of a table's points. With a learned segmenter, inside the
+        goal room: a learned table's cloud can carry stray points along a wall, and a stop
+        beside them on the wall's other side was 2.5 m from the table (val episodes)."""
         xs, ys = cell_centres(self.costmap)
-        gap, _ = cKDTree(table.points[::5, :2]).query(np.stack([xs.ravel(), ys.ravel()], axis=1))
-        goal = closest_pose(self.costmap, self._xy(), gap.reshape(xs.shape) < PLACE_DISTANCE)
+        gap, _ = cKDTree(points[::5, :2]).query(np.stack([xs.ravel(), ys.ravel()], axis=1))
+        accept = gap.reshape(xs.shape) < PLACE_DISTANCE
+        if not self.segmenter.needs_ground_truth:
+            accept &= (xs > room[0]) & (xs < room[2]) & (ys > room[1]) & (ys < room[3])
+        goal = closest_pose(self.costmap, self._xy(), accept)
         if goal is None:
             return False
-        self.client.move_to(goal[0], goal[1], facing(goal, table.centroid))
+        self.client.move_to(goal[0], goal[1], facing(goal, points.mean(axis=0)))
         return True
