@@ -242,7 +242,12 @@ def test_cluttered_summary_keeps_the_pieces_near_background(tiny_grasp_data, tmp
     """Of pieces 5 cm, 20 cm and nothing away from background, only the first is cluttered; the
     picture of the most cluttered pieces is drawn for every detector."""
     from pcrgn.grasp.detector import AntipodalDetector
-    from pcrgn.grasp.learned.report import evaluate_detectors, save_detector_picture, summarise_cluttered
+    from pcrgn.grasp.learned.report import (
+        _column_title,
+        evaluate_detectors,
+        save_detector_picture,
+        summarise_cluttered,
+    )
 
     def row(gap, score):
         cell = {"score": score, "seconds": 0.1, "candidates": 3}
@@ -251,6 +256,8 @@ def test_cluttered_summary_keeps_the_pieces_near_background(tiny_grasp_data, tmp
     summary = summarise_cluttered([row(0.05, 40.0), row(0.2, 10.0), row(None, 0.0)], ["net"])
     assert summary["pieces"] == 1 and summary["summary"]["net/hand"]["mean_score"] == 40.0
     assert summarise_cluttered([row(None, 0.0)], ["net"]) == {"clearance_below": 0.1, "pieces": 0, "summary": {}}
+    assert _column_title("learned@runs/plain_target/best.pt") == "learned@plain_target"
+    assert _column_title("analytic") == "analytic"
     data, *_ = tiny_grasp_data
     detectors = {"analytic": AntipodalDetector()}
     result = evaluate_detectors(data, detectors, [0], limit=2)
@@ -273,6 +280,10 @@ def test_scene_input_samples_target_and_scene_at_one_density(tiny_grasp_data):
     scene_net = replace(TINY_NET, input="scene")
     share = np.mean(network_input(target, scene, scene_net, np.random.default_rng(0)) < len(target))
     assert 0.02 < share < 0.12
+    dense = np.c_[np.repeat(cells, 25, axis=0) * 1.0 - 0.1, np.full(25 * len(cells), -0.01)]
+    dense[:, :2] += np.tile(np.stack(np.meshgrid(*[np.arange(5) * 0.001] * 2), -1).reshape(-1, 2), (len(cells), 1))
+    dense_share = np.mean(network_input(target, dense, scene_net, np.random.default_rng(0)) < len(target))
+    assert 0.02 < dense_share < 0.12  # the scene at 1 mm, as an episode's camera sees it: thinned alike
     assert np.all(network_input(target, scene, TINY_NET, np.random.default_rng(0)) < len(target))
     data, *_ = tiny_grasp_data
     cloud = GraspPieces(data, seeds=[0]).cloud(0, scene_net, np.random.default_rng(0), head=False, augment=False)

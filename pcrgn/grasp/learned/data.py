@@ -74,7 +74,15 @@ def input_points(points: np.ndarray, count: int, rng: np.random.Generator | None
 
 
 SCENE_VOXEL = 0.005
-"""m: in "scene" input the target is thinned to the scene points' voxel, so that both have one density."""
+"""m: in "scene" input the target and the scene are thinned to one point per voxel of this size,
+the scene points' voxel in the data set, so that both have one density (an episode's scene
+arrives at the camera's density: a quarter of a million points per hand view)."""
+
+
+def _one_per_voxel(points: np.ndarray) -> np.ndarray:
+    """Sorted indices of the first point in each SCENE_VOXEL cell."""
+    _, first = np.unique(np.floor(points / SCENE_VOXEL).astype(np.int64), axis=0, return_index=True)
+    return np.sort(first)
 
 
 def network_input(
@@ -85,8 +93,7 @@ def network_input(
     together at one density (`input` "scene", GSNet's sampling of the whole scene)."""
     if config.input == "target" or len(scene) == 0:
         return input_points(target, config.points, rng)
-    _, first = np.unique(np.floor(target / SCENE_VOXEL).astype(np.int64), axis=0, return_index=True)
-    pool = np.concatenate([np.sort(first), len(target) + np.arange(len(scene))])
+    pool = np.concatenate([_one_per_voxel(target), len(target) + _one_per_voxel(scene)])
     return rng.choice(pool, config.points, replace=len(pool) < config.points)
 
 

@@ -147,4 +147,10 @@ def save_detector_picture(data: Path, detectors: dict[str, GraspDetector], resul
         drawn.append((f"{row['category']} ({away})", request.target, request.scene))
         for name, detector in detectors.items():
             grids[name].append(detector.detect(request, np.random.default_rng(0)))
-    return save_detector_grid(path, drawn, grids)
+    return save_detector_grid(path, drawn, {_column_title(name): cells for name, cells in grids.items()})
+
+
+def _column_title(spec: str) -> str:
+    """A detector spec as a column title: `name@RUN/best.pt` becomes `name@RUN`."""
+    name, _, weights = spec.partition("@")
+    return f"{name}@{Path(weights).parent.name}" if weights else name
