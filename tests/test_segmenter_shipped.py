@@ -77,6 +77,30 @@ def test_detections_at_the_agents_resolution(golden_views) -> None:
     assert {(d.category, round(d.score, 6)) for d in detections} <= {(d.category, round(d.score, 6)) for d in weak}
 
 
+def test_one_frame_runs_the_network_once(golden_views, monkeypatch) -> None:
+    """`detect` then `candidates` on one frame reuse the network's outputs; a new frame runs it again."""
+    segmenter = LearnedSegmenter()
+    calls = []
+    network = segmenter.outputs
+    monkeypatch.setattr(segmenter, "outputs", lambda rgb: calls.append(1) or network(rgb))
+    frames = [
+        Frame(
+            "head",
+            np.repeat(np.repeat(v.image, 2, axis=0), 2, axis=1),
+            np.ones((480, 640), np.float32),
+            Intrinsics.default(640, 480),
+            np.eye(4),
+            0.0,
+        )
+        for v in golden_views[:2]
+    ]
+    strong = segmenter.detect(frames[0])
+    weak = segmenter.candidates(frames[0], 0.05)
+    assert len(calls) == 1 and len(weak) >= len(strong)
+    segmenter.detect(frames[1])
+    assert len(calls) == 2
+
+
 SEARCH_SCENE = 65
 """A val scene whose target (a mug) the shipped weights find on the normal track, and the close
 look confirms (the val split's normal track, three episodes a house: 43 of 48 finished, no

@@ -199,8 +199,7 @@ class PcrgnAgent(Agent):
                     if seen is None:
                         self.rejected.add(table.key)
                         continue
-                    far = np.linalg.norm(seen[:, :2] - np.array(self._xy()), axis=1).min() >= PLACE_DISTANCE
-                    if far and not self.segmenter.needs_ground_truth:
+                    if not self.segmenter.needs_ground_truth and not self._within(seen, PLACE_DISTANCE):
                         self._go_near_table(seen, room)  # the close look's table, not the far view's
                     return self.client.request_place()
             self._enter(room, explore=entered)
@@ -310,6 +309,15 @@ class PcrgnAgent(Agent):
     def _inside(point, room) -> bool:
         return room[0] <= point[0] <= room[2] and room[1] <= point[1] <= room[3]
 
+    @staticmethod
+    def _cells_inside(xs: np.ndarray, ys: np.ndarray, room) -> np.ndarray:
+        """Which cost-map cells (centres `xs`, `ys`) lie strictly inside the room's rectangle."""
+        return (xs > room[0]) & (xs < room[2]) & (ys > room[1]) & (ys < room[3])
+
+    def _within(self, points: np.ndarray, distance: float) -> bool:
+        """Whether the base stands within `distance` (2-D) of some of `points`."""
+        return bool(np.linalg.norm(points[:, :2] - np.array(self._xy()), axis=1).min() < distance)
+
     def _approach(self, target: ObservedObject) -> bool:
         radius = self.client.rules.search_radius
         pose = None
@@ -325,7 +333,7 @@ class PcrgnAgent(Agent):
     def _enter(self, room, explore: int = 0) -> None:
         """Drive into a room (its most open reachable spot, or another on a retry) and look around."""
         xs, ys = cell_centres(self.costmap)
-        inside = (xs > room[0]) & (xs < room[2]) & (ys > room[1]) & (ys < room[3])
+        inside = self._cells_inside(xs, ys, room)
         clearance = self.costmap.distance_field
         accept = inside & (clearance >= np.percentile(clearance[inside & ~self.costmap.inflated], 70 - 20 * explore))
         goal = closest_pose(self.costmap, self._xy(), accept)
@@ -343,7 +351,7 @@ class PcrgnAgent(Agent):
         gap, _ = cKDTree(points[::5, :2]).query(np.stack([xs.ravel(), ys.ravel()], axis=1))
         accept = gap.reshape(xs.shape) < PLACE_DISTANCE
         if not self.segmenter.needs_ground_truth:
-            accept &= (xs > room[0]) & (xs < room[2]) & (ys > room[1]) & (ys < room[3])
+            accept &= self._cells_inside(xs, ys, room)
         goal = closest_pose(self.costmap, self._xy(), accept)
         if goal is None:
             return False

@@ -96,7 +96,10 @@ class LearnedSegmenter(Segmenter):
         self.backend = backend
         self._run = _OnnxBackend(onnx_path, threads) if backend == "onnxruntime" else _TorchBackend(self.model, threads)
         self.seconds: list[float] = []
-        """Wall time of each `detect` call (network and post-processing)."""
+        """Wall time of each `detect` or `candidates` call (network and post-processing)."""
+        self._last: tuple[np.ndarray, dict[str, torch.Tensor]] | None = None
+        """The last frame's image and the network's outputs for it: `detect` and `candidates` on
+        one frame run the network once."""
 
     @property
     def input_size(self) -> tuple[int, int]:
@@ -126,7 +129,9 @@ class LearnedSegmenter(Segmenter):
 
     def _detections(self, frame: Frame, postprocess: PostprocessConfig) -> list[Detection]:
         started = time.perf_counter()
-        found = detect(self.outputs(frame.rgb), self.model.anchors, frame.rgb.shape[:2], postprocess)[0]
+        if self._last is None or self._last[0] is not frame.rgb:
+            self._last = (frame.rgb, self.outputs(frame.rgb))
+        found = detect(self._last[1], self.model.anchors, frame.rgb.shape[:2], postprocess)[0]
         self.seconds.append(time.perf_counter() - started)
         return [
             Detection(SEG_CATEGORIES[int(c)], m, float(s)) for c, s, m in zip(found.classes, found.scores, found.masks)
