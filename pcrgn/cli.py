@@ -106,8 +106,9 @@ def eval_command(
     ),
     detector: str = typer.Option(
         None,
-        help="Grasp detector: analytic | learned | learned+rerank | analytic+learned, or NAME@WEIGHTS for other "
-        "weights than the shipped ones (agents with a choice; default: analytic+learned).",
+        help="Grasp detector: analytic | learned | learned+rerank | analytic+learned | contact-graspnet | "
+        "contact-graspnet+widths (an optional extra), or NAME@WEIGHTS for other weights than the shipped ones "
+        "(pcrgn, default analytic+learned; baseline, default its top-down grasps).",
     ),
     workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),

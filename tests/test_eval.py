@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from typing import ClassVar
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -146,3 +148,32 @@ def test_pcrgn_finds_grasps_and_places_with_ground_truth_masks(world: World) -> 
     assert result["state"] == "FINISHED", result["failure"]
     assert result["grasp"] > 25 and result["t_search"] < 120
     assert not result["privileged"]
+
+
+class SpyDetector:
+    """The learned detector (it grasps from one view), recording what it was asked and how many
+    grasps it gave."""
+
+    calls: ClassVar[list] = []
+
+    def detect(self, request, rng):
+        from pcrgn.grasp.registry import shared_detector
+
+        grasps, scores = shared_detector("learned").detect(request, rng)
+        SpyDetector.calls.append((request, len(grasps)))
+        return grasps, scores
+
+
+def test_the_baseline_grasps_with_a_named_detector_and_submits_its_top_ten(world: World, monkeypatch) -> None:
+    from pcrgn.agents.baseline import TOP_GRASPS
+    from pcrgn.grasp import registry
+
+    monkeypatch.setitem(registry.DETECTORS, "spy-baseline", lambda weights=None: SpyDetector())
+    SpyDetector.calls = []
+    result = run_episode(EvalConfig("baseline", "easy", clock="sim", detector="spy-baseline"), 0, 2, world)
+    assert result["detector"] == "spy-baseline" and len(SpyDetector.calls) == 1
+    request, found = SpyDetector.calls[0]
+    assert len(request.target) >= 30 and request.viewpoint.shape == (4, 4)
+    assert len(request.scene) and np.linalg.norm(request.scene - request.target.mean(axis=0), axis=1).max() < 0.4
+    assert found > TOP_GRASPS and len(result["grasp_terms"]) == TOP_GRASPS  # its first ten of more
+    assert result["stage"] != "grasp" or result["grasp"] > 0

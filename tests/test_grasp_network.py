@@ -212,7 +212,11 @@ def test_detectors_side_by_side_are_scored_as_episodes_score_them(tiny_grasp_dat
     row = result["rows"][0]
     assert result["pieces"] == 1 and set(result["summary"]) == {"analytic/hand", "analytic/head"}
     piece = layout.load_piece(data / row["piece"])
-    request = piece_requests(piece)["hand"]
+    requests = piece_requests(piece)
+    request = requests["hand"]
+    cameras = piece["camera_poses"]  # the head frame first, then the hand frames
+    assert np.array_equal(requests["head"].viewpoint, cameras[0])
+    assert np.array_equal(request.viewpoint, cameras[min(1, len(cameras) - 1)])
     grasps, scores = AntipodalDetector().detect(request, np.random.default_rng([0]))
     expected = mean_grasp_score(choose_submission(grasps, scores), true_model(piece))[0] if len(grasps) else 0.0
     assert row["analytic/hand"]["score"] == pytest.approx(expected)

@@ -15,10 +15,10 @@ def _oracle() -> Agent:
     return OracleAgent()
 
 
-def _baseline() -> Agent:
+def _baseline(detector: str | None = None) -> Agent:
     from pcrgn.agents.baseline import BaselineAgent
 
-    return BaselineAgent()
+    return BaselineAgent(detector=detector)
 
 
 def _pcrgn(segmenter: str | None = None, detector: str | None = None) -> Agent:
@@ -30,7 +30,7 @@ def _pcrgn(segmenter: str | None = None, detector: str | None = None) -> Agent:
 AGENTS: dict[str, Callable[..., Agent]] = {"oracle": _oracle, "baseline": _baseline, "pcrgn": _pcrgn}
 SEGMENTER_AGENTS = frozenset({"pcrgn"})
 """The agents whose segmenter can be chosen by name (`--segmenter`)."""
-DETECTOR_AGENTS = frozenset({"pcrgn"})
+DETECTOR_AGENTS = frozenset({"pcrgn", "baseline"})
 """The agents whose grasp detector can be chosen by name (`--detector`)."""
 
 

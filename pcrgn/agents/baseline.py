@@ -18,6 +18,8 @@ from pcrgn.agents.base import Agent
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import make_pose
+from pcrgn.grasp.detector import GraspRequest
+from pcrgn.grasp.registry import shared_detector
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.segmenter import GroundTruthSegmenter
 from pcrgn.sim.navigation import cell_centres, closest_pose, facing, near_point
@@ -31,6 +33,10 @@ APPROACH_DISTANCE = 1.0
 """How close (2-D) the baseline drives to furniture and to the target (m)."""
 SURFACES = ("table", "bar_counter", "cabinet", "shelf", "sofa", "bed")
 """Where it looks for the target, tables first."""
+TOP_GRASPS = 10
+"""Grasps it submits (all scored, as the organisers' baseline submitted its detector's top ten)."""
+SCENE_RADIUS = 0.25
+"""m: the hand view's other points this close to the target go to a detector's collision check."""
 
 
 class BaselineAgent(Agent):
@@ -38,8 +44,12 @@ class BaselineAgent(Agent):
 
     name = "baseline"
 
-    def __init__(self) -> None:
+    def __init__(self, detector: str | None = None) -> None:
+        """`detector`: a registered grasp detector to grasp with instead of the top-down grasps
+        (the organisers' baseline used Contact-GraspNet); its first `TOP_GRASPS` are submitted."""
         self.segmenter = GroundTruthSegmenter()
+        self.detector = shared_detector(detector) if detector is not None else None
+        self.rng = np.random.default_rng(0)
 
     def run(self, client: Client) -> None:
         self.client = client
@@ -64,8 +74,15 @@ class BaselineAgent(Agent):
             client.move_to(goal[0], goal[1], facing(goal, centre))
         if not client.declare_arrival():
             return
-        cloud = self._hand_view(centre)
-        if client.submit_grasps(top_down_grasps(cloud if len(cloud) >= 30 else target)) <= 0:
+        cloud, scene, camera = self._hand_view(centre)
+        cloud = cloud if len(cloud) >= 30 else target
+        if self.detector is None:
+            grasps = top_down_grasps(cloud)
+        else:
+            support = float(np.percentile(cloud[:, 2], 1))
+            grasps, _ = self.detector.detect(GraspRequest(cloud, scene, support, viewpoint=camera), self.rng)
+            grasps = grasps[:TOP_GRASPS]
+        if client.submit_grasps(grasps) <= 0:
             return
         client.stow_hand()
         self.room = rooms[self.task.goal_room]
@@ -135,8 +152,11 @@ class BaselineAgent(Agent):
         self.client.move_to(goal[0], goal[1], facing(goal, cloud.mean(axis=0)))
         return True
 
-    def _hand_view(self, centre: np.ndarray) -> np.ndarray:
-        """The target's ground-truth-masked cloud from the hand camera held above it."""
+    def _hand_view(self, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """From the hand camera held above the target: its ground-truth-masked cloud (the largest
+        instance of its category), the other points within `SCENE_RADIUS` of `centre`, and the
+        camera's pose (None: out of reach, nothing seen)."""
+        nothing = np.zeros((0, 3))
         x, y, _ = self.client.base_pose()
         towards = np.array([x - centre[0], y - centre[1], 0.0])
         towards /= max(np.linalg.norm(towards), 1e-9)
@@ -148,12 +168,15 @@ class BaselineAgent(Agent):
         try:
             self.client.move_hand(pose)
         except ReachError:
-            return np.zeros((0, 3))
+            return nothing, nothing, None
         frame = self.client.sensors("hand", segmentation=True)
-        clouds = [
-            masked_cloud(frame, d.mask) for d in self.segmenter.detect(frame) if d.category == self.task.target_category
-        ]
-        return max(clouds, key=len) if clouds else np.zeros((0, 3))
+        masks = [d.mask for d in self.segmenter.detect(frame) if d.category == self.task.target_category]
+        if not masks:
+            return nothing, nothing, frame.pose
+        clouds = [masked_cloud(frame, mask) for mask in masks]
+        best = int(np.argmax([len(c) for c in clouds]))
+        others = masked_cloud(frame, ~masks[best])
+        return clouds[best], others[np.linalg.norm(others - centre, axis=1) < SCENE_RADIUS], frame.pose
 
 
 def top_down_grasps(cloud: np.ndarray, count: int = 10, depth: float = 0.02) -> GraspSet:

@@ -71,11 +71,13 @@ at faces the robot's side cannot see."""
 
 @dataclass
 class HandViews:
-    """What the close views gave: per view, target points, their normals, and other points."""
+    """What the close views gave: per view, target points, their normals, other points, and the
+    hand camera's pose."""
 
     points: list[np.ndarray]
     normals: list[np.ndarray]
     scene: list[np.ndarray]
+    cameras: list[np.ndarray]
 
 
 class PcrgnAgent(Agent):
@@ -162,6 +164,7 @@ class PcrgnAgent(Agent):
                 np.concatenate(views.scene),
                 support_height=support,
                 normals=np.concatenate(views.normals),
+                viewpoint=views.cameras[0],
             )
         else:  # no close view was within reach: the head camera's fused cloud
             request = GraspRequest(target.points, np.zeros((0, 3)), support_height=support)
@@ -272,7 +275,7 @@ class PcrgnAgent(Agent):
         x, y, _ = self.client.base_pose()
         back = np.array([x - centre[0], y - centre[1]])
         back /= max(np.linalg.norm(back), 1e-9)
-        views = HandViews([], [], [])
+        views = HandViews([], [], [], [])
         for turn, height, distance in HAND_VIEWS:
             c, s = np.cos(turn), np.sin(turn)
             side = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1], 0.0])
@@ -296,6 +299,7 @@ class PcrgnAgent(Agent):
                 cloud = cloud[dominant_cluster(cloud)]
                 views.points.append(cloud)
                 views.normals.append(estimate_normals(cloud, viewpoint=frame.pose[:3, 3]))
+                views.cameras.append(frame.pose)
             others = masked_cloud(frame, near & ~mask)
             views.scene.append(others[np.linalg.norm(others - centre, axis=1) < 0.25])
         return views

@@ -41,6 +41,9 @@ class GraspRequest:
     normals: np.ndarray | None = None
     """(N, 3) outward normals of `target`, when the caller could orient them per view;
     otherwise they are estimated on the fused cloud."""
+    viewpoint: np.ndarray | None = None
+    """(4, 4) camera-to-world pose (OpenCV axes) of a camera that saw the target, for detectors
+    trained on clouds in a camera's frame (Contact-GraspNet); None: not known."""
 
 
 def observed_surface(request: GraspRequest) -> ObjectModelPoints:

@@ -32,13 +32,28 @@ def _analytic_and_learned(weights: Path | None = None) -> GraspDetector:
     return CombinedDetector([_analytic(), _learned(rerank=True)(weights)])
 
 
+def _contact_graspnet(width: str) -> Callable[[Path | None], GraspDetector]:
+    def make(weights: Path | None = None) -> GraspDetector:
+        from pcrgn.grasp.contact_graspnet import ContactGraspNetDetector
+
+        return ContactGraspNetDetector(width=width)
+
+    return make
+
+
 DETECTORS: dict[str, Callable[[Path | None], GraspDetector]] = {
     "analytic": _analytic,
     "learned": _learned(rerank=False),
     "learned+rerank": _learned(rerank=True),
     "analytic+learned": _analytic_and_learned,
+    "contact-graspnet": _contact_graspnet("open"),
+    "contact-graspnet+widths": _contact_graspnet("predicted"),
 }
-"""Each takes the weights file of the learned ones (None: the shipped weights; the analytic detector has none)."""
+"""Each takes the weights file of the learned ones (None: the shipped weights). The analytic
+detector has none; Contact-GraspNet's (an optional extra, `scripts/install_contact_graspnet.sh`)
+come inside its package. `contact-graspnet` closes from the full opening, `+widths` from the
+widths it predicts."""
+WITHOUT_WEIGHTS = frozenset({"analytic", "contact-graspnet", "contact-graspnet+widths"})
 
 DEFAULT_DETECTOR = "analytic+learned"
 """PCRGN's detector when none is named: on the grasp track it beat the analytic detector on the
@@ -50,8 +65,8 @@ def parse_detector(spec: str) -> tuple[str, Path | None]:
     name, _, weights = spec.partition("@")
     if name not in DETECTORS:
         raise ValueError(f"unknown grasp detector {name!r}; known: {', '.join(DETECTORS)} (or NAME@WEIGHTS)")
-    if weights and name == "analytic":
-        raise ValueError("the analytic detector has no weights")
+    if weights and name in WITHOUT_WEIGHTS:
+        raise ValueError(f"the {name} detector takes no weights file")
     return name, Path(weights) if weights else None
 
 

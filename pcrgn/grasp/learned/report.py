@@ -43,7 +43,9 @@ def clearance(request: GraspRequest) -> float | None:
 
 
 def piece_requests(piece: layout.Piece) -> dict[str, GraspRequest]:
-    """The agent's two requests for a piece: the fused hand views, and the head view alone."""
+    """The agent's two requests for a piece: the fused hand views (seen first from the first hand
+    camera), and the head view alone."""
+    cameras = piece["camera_poses"].astype(float)
     support = float(
         np.percentile(piece["head_points"][:, 2] if len(piece["head_points"]) else piece["points"][:, 2], 1)
     )
@@ -53,8 +55,14 @@ def piece_requests(piece: layout.Piece) -> dict[str, GraspRequest]:
             piece["scene_points"].astype(float),
             support_height=support,
             normals=piece["normals"].astype(float),
+            viewpoint=cameras[min(1, len(cameras) - 1)],
         ),
-        "head": GraspRequest(piece["head_points"].astype(float), piece["head_scene_points"].astype(float), support),
+        "head": GraspRequest(
+            piece["head_points"].astype(float),
+            piece["head_scene_points"].astype(float),
+            support,
+            viewpoint=cameras[0],
+        ),
     }
 
 
