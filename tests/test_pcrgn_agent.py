@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pcrgn.agents.pcrgn_agent import PcrgnAgent
+from pcrgn.agents.pcrgn_agent import RECENTRE, PcrgnAgent, _best_sighting
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.geometry.frame import Frame
 from pcrgn.perception.object_map import ObservedObject
@@ -103,3 +103,29 @@ def test_the_last_resort_is_the_best_rejected_candidate_approached_again(monkeyp
     assert agent._target(room) is None
     assert agent._last_resort(room) is large and approached == [large.key]
     assert agent._last_resort((5.0, 5.0, 6.0, 6.0)) is None and approached == [large.key]
+
+
+def test_the_grasp_moves_to_the_object_the_hand_views_saw_best() -> None:
+    """Val house 73, episode 2, as its hand views saw it: a screwdriver taken for the scissors
+    at the centre (0.52, 0.65, 0.31), the true scissors 0.21 m away (0.63, 0.74): the grasp
+    moves to the mean of the true one's two sightings."""
+    centre = np.array([7.44, 7.83, 0.74])
+    true = np.array([7.61, 7.96, 0.73])
+    sightings = [
+        (0.52, centre),
+        (0.65, centre + [0.0, 0.01, 0.0]),
+        (0.63, true),
+        (0.74, true + [0.0, 0.01, 0.0]),
+        (0.31, centre - [0.01, 0.0, 0.0]),
+    ]
+    assert np.allclose(_best_sighting(sightings, centre), true + [0.0, 0.005, 0.0])
+
+
+def test_the_grasp_stays_where_the_hand_views_saw_best_or_saw_nothing() -> None:
+    centre = np.zeros(3)
+    aside = np.array([0.25, 0.0, 0.0])
+    assert _best_sighting([], centre) is None
+    assert _best_sighting([(0.7, centre), (0.6, aside)], centre) is None  # the one looked at scores higher
+    near = np.array([0.9 * RECENTRE, 0.0, 0.0])
+    assert _best_sighting([(0.5, centre), (0.8, near)], centre) is None  # too near to be another object
+    assert np.allclose(_best_sighting([(0.5, centre), (0.8, aside)], centre), aside)

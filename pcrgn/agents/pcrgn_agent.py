@@ -69,15 +69,45 @@ height above it, m; distance out from it, m). The last looks back from beyond th
 at faces the robot's side cannot see."""
 
 
+SIGHTING_RADIUS = 0.4
+"""m: the hand views' detections of the target's category this close to where they look are
+compared (`_best_sighting`)..."""
+SAME_SIGHTING = 0.08
+"""...those whose centroids lie this close together are one object..."""
+RECENTRE = 0.1
+"""...and the grasp moves to another one only if it lies this far from the first."""
+
+
 @dataclass
 class HandViews:
     """What the close views gave: per view, target points, their normals, other points, and the
-    hand camera's pose."""
+    hand camera's pose; and every detection of the target's category near where they looked, as
+    (score, centroid)."""
 
     points: list[np.ndarray]
     normals: list[np.ndarray]
     scene: list[np.ndarray]
     cameras: list[np.ndarray]
+    sightings: list[tuple[float, np.ndarray]]
+
+
+def _best_sighting(sightings: list[tuple[float, np.ndarray]], centre: np.ndarray) -> np.ndarray | None:
+    """Where the hand views saw the target's category with the highest score, grouping sightings
+    less than `SAME_SIGHTING` apart as one object: its mean centroid, when it is at least
+    `RECENTRE` from `centre` (the object they looked at); None when the best is that one, or
+    when they saw none. A false detection that the head views confirmed is often seen from
+    close up beside the true object, which scores higher there."""
+    groups: list[list[np.ndarray]] = []
+    for _, point in sorted(sightings, key=lambda sighting: -sighting[0]):
+        group = next((g for g in groups if np.linalg.norm(g[0] - point) < SAME_SIGHTING), None)
+        if group is None:
+            groups.append([point])
+        else:
+            group.append(point)
+    if not groups:
+        return None
+    best = np.mean(groups[0], axis=0)
+    return best if np.linalg.norm(best - centre) >= RECENTRE else None
 
 
 class PcrgnAgent(Agent):
@@ -154,10 +184,17 @@ class PcrgnAgent(Agent):
         return self._target(room) or self._last_resort(room)
 
     def grasp(self, target: ObservedObject) -> float:
-        """Close views with the hand camera, then the detector on the fused cloud; submit."""
-        views = self._hand_views(target)
+        """Close views with the hand camera, then the detector on the fused cloud; submit. With a
+        learned segmenter, when the hand views saw an object of the target's category elsewhere
+        with more confidence than the one they looked at, they look again at that one."""
+        views = self._hand_views(target.centroid)
+        elsewhere = None if self.segmenter.needs_ground_truth else _best_sighting(views.sightings, target.centroid)
+        if elsewhere is not None:
+            views = self._hand_views(elsewhere)
         target = self._target(self.rooms[self.task.target_room]) or target
         support = float(np.percentile(target.points[:, 2], 1))
+        if elsewhere is not None and views.points:
+            support = float(np.percentile(np.concatenate(views.points)[:, 2], 1))
         if views.points:
             request = GraspRequest(
                 np.concatenate(views.points),
@@ -267,15 +304,14 @@ class PcrgnAgent(Agent):
                     return cloud[dominant_cluster(cloud)] if len(cloud) >= 30 else cloud
         return None
 
-    def _hand_views(self, target: ObservedObject) -> HandViews:
-        """Look at the target with the hand camera from several sides (the far one included,
-        reaching over it). Each view gives the target's cloud with normals oriented to that
-        camera, and the points around it that are not the target (for the collision check)."""
-        centre = target.centroid
+    def _hand_views(self, centre: np.ndarray) -> HandViews:
+        """Look at the target at `centre` with the hand camera from several sides (the far one
+        included, reaching over it). Each view gives the target's cloud with normals oriented to
+        that camera, and the points around it that are not the target (for the collision check)."""
         x, y, _ = self.client.base_pose()
         back = np.array([x - centre[0], y - centre[1]])
         back /= max(np.linalg.norm(back), 1e-9)
-        views = HandViews([], [], [], [])
+        views = HandViews([], [], [], [], [])
         for turn, height, distance in HAND_VIEWS:
             c, s = np.cos(turn), np.sin(turn)
             side = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1], 0.0])
@@ -291,8 +327,12 @@ class PcrgnAgent(Agent):
                 continue
             frame, detections = self._observe("hand")
             near = np.isfinite(frame.depth) & (frame.depth < 1.0)
-            wanted = [d.mask for d in detections if d.category == self.task.target_category]
-            mask = np.logical_or.reduce(wanted) if wanted else np.zeros_like(near)
+            wanted = [d for d in detections if d.category == self.task.target_category]
+            mask = np.logical_or.reduce([d.mask for d in wanted]) if wanted else np.zeros_like(near)
+            for detection in wanted:
+                seen = masked_cloud(frame, near & detection.mask)
+                if len(seen) and np.linalg.norm(seen.mean(axis=0) - centre) < SIGHTING_RADIUS:
+                    views.sightings.append((detection.score, seen.mean(axis=0)))
             cloud = masked_cloud(frame, near & mask)
             cloud = cloud[np.linalg.norm(cloud - centre, axis=1) < 0.2]
             if len(cloud) >= 30:
