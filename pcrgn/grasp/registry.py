@@ -54,6 +54,7 @@ detector has none; Contact-GraspNet's (an optional extra, `scripts/install_conta
 come inside its package. `contact-graspnet` closes from the full opening, `+widths` from the
 widths it predicts."""
 WITHOUT_WEIGHTS = frozenset({"analytic", "contact-graspnet", "contact-graspnet+widths"})
+"""The detectors that take no weights file (`NAME@WEIGHTS` is refused)."""
 
 DEFAULT_DETECTOR = "analytic+learned"
 """PCRGN's detector when none is named: on the grasp track it beat the analytic detector on the
