@@ -81,8 +81,8 @@ RECENTRE = 0.1
 @dataclass
 class HandViews:
     """What the close views gave: per view, target points, their normals, other points, and the
-    hand camera's pose; and every detection of the target's category near where they looked, as
-    (score, centroid)."""
+    hand camera's pose; and, with a learned segmenter, every detection of the target's category
+    near where they looked, as (score, centroid)."""
 
     points: list[np.ndarray]
     normals: list[np.ndarray]
@@ -184,17 +184,17 @@ class PcrgnAgent(Agent):
         return self._target(room) or self._last_resort(room)
 
     def grasp(self, target: ObservedObject) -> float:
-        """Close views with the hand camera, then the detector on the fused cloud; submit. With a
-        learned segmenter, when the hand views saw an object of the target's category elsewhere
-        with more confidence than the one they looked at, they look again at that one."""
+        """Close views with the hand camera, then the detector on the fused cloud; submit. When the
+        hand views saw an object of the target's category elsewhere with more confidence than the
+        one they looked at (only a learned segmenter's sightings are weighed), they look again at
+        that one."""
         views = self._hand_views(target.centroid)
-        elsewhere = None if self.segmenter.needs_ground_truth else _best_sighting(views.sightings, target.centroid)
+        elsewhere = _best_sighting(views.sightings, target.centroid)
         if elsewhere is not None:
             views = self._hand_views(elsewhere)
         target = self._target(self.rooms[self.task.target_room]) or target
-        support = float(np.percentile(target.points[:, 2], 1))
-        if elsewhere is not None and views.points:
-            support = float(np.percentile(np.concatenate(views.points)[:, 2], 1))
+        lowest = np.concatenate(views.points) if elsewhere is not None and views.points else target.points
+        support = float(np.percentile(lowest[:, 2], 1))
         if views.points:
             request = GraspRequest(
                 np.concatenate(views.points),
@@ -329,10 +329,7 @@ class PcrgnAgent(Agent):
             near = np.isfinite(frame.depth) & (frame.depth < 1.0)
             wanted = [d for d in detections if d.category == self.task.target_category]
             mask = np.logical_or.reduce([d.mask for d in wanted]) if wanted else np.zeros_like(near)
-            for detection in wanted:
-                seen = masked_cloud(frame, near & detection.mask)
-                if len(seen) and np.linalg.norm(seen.mean(axis=0) - centre) < SIGHTING_RADIUS:
-                    views.sightings.append((detection.score, seen.mean(axis=0)))
+            views.sightings += self._sightings(frame, wanted, near, centre)
             cloud = masked_cloud(frame, near & mask)
             cloud = cloud[np.linalg.norm(cloud - centre, axis=1) < 0.2]
             if len(cloud) >= 30:
@@ -343,6 +340,23 @@ class PcrgnAgent(Agent):
             others = masked_cloud(frame, near & ~mask)
             views.scene.append(others[np.linalg.norm(others - centre, axis=1) < 0.25])
         return views
+
+    def _sightings(
+        self, frame: Frame, detections: list[Detection], valid: np.ndarray, centre: np.ndarray
+    ) -> list[tuple[float, np.ndarray]]:
+        """(score, centroid) of each detection whose cloud (pixels in `valid`) is centred within
+        `SIGHTING_RADIUS` of `centre`; none with ground-truth masks, which have no false
+        detections to weigh."""
+        if self.segmenter.needs_ground_truth:
+            return []
+        found = []
+        for detection in detections:
+            cloud = masked_cloud(frame, valid & detection.mask)
+            if len(cloud):
+                middle = cloud.mean(axis=0)
+                if np.linalg.norm(middle - centre) < SIGHTING_RADIUS:
+                    found.append((detection.score, middle))
+        return found
 
     # ----- motion -----------------------------------------------------------------------------
     def _xy(self) -> tuple[float, float]:
