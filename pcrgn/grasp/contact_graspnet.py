@@ -131,9 +131,10 @@ class ContactGraspNetDetector(GraspDetector):
         if not len(poses):
             return nothing
         poses = np.einsum("ij,njk->nik", camera, poses)
+        opening = GripperModel().max_width
         if self.width == "open":
-            widths = np.full(len(poses), GripperModel().max_width)
-        grasps = to_graspnet_rows(poses, np.clip(widths, MIN_WIDTH, GripperModel().max_width))
+            widths = np.full(len(poses), opening)
+        grasps = to_graspnet_rows(poses, np.clip(widths, MIN_WIDTH, opening))
         keep = feasible(grasps, request, self.max_up, self.support_margin)
         order = keep[np.argsort(-confidence[keep], kind="stable")]
         return grasps[order], 50.0 * confidence[order]
