@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -9,8 +10,9 @@ from pcrgn.geometry.camera import backproject
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import transform_points
 from pcrgn.sim.house import house
+from pcrgn.sim.manipulation import CLOSE_SPEED
 from pcrgn.sim.planner import UnreachableGoal, nearest_reachable
-from pcrgn.sim.robot import ReachError, RobotConfig
+from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, ReachError, RobotConfig
 from pcrgn.sim.scene import build_scene
 from pcrgn.sim.sensors import SegmentationRefused
 from pcrgn.sim.world import PlacementError, World, WorldConfig
@@ -252,6 +254,25 @@ def test_grasp_in_free_space_lifts_nothing(world: World) -> None:
     outcome = world.execute_grasp(grasp)
     assert not outcome.lifted and "nothing" in outcome.reason
     assert world.held is None and world.clock.now > 0
+
+
+def test_the_fingers_close_no_faster_than_a_real_gripper(world: World, monkeypatch) -> None:
+    """The opening shrinks at most CLOSE_SPEED (plus servo lag), and the empty hand ends shut."""
+    world.reset(0, 0)
+    hand, data = world._hand, world.scene.data
+    hand.open_to(GRIPPER_MAX_WIDTH)
+    widths, step = [], mujoco.mj_step
+
+    def recording_step(model, step_data) -> None:
+        step(model, step_data)
+        widths.append(sum(step_data.qpos[q] for q in hand.finger_qpos))
+
+    monkeypatch.setattr(mujoco, "mj_step", recording_step)
+    seconds = hand.close()
+    speeds = -np.diff(widths) / world.scene.model.opt.timestep
+    assert speeds.max() <= CLOSE_SPEED * 1.05
+    assert seconds >= GRIPPER_MAX_WIDTH / CLOSE_SPEED
+    assert sum(data.qpos[q] for q in hand.finger_qpos) < 0.002
 
 
 @pytest.mark.parametrize("seed", [1, 5, 17, 42, 80, 99])

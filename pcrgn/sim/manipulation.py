@@ -3,6 +3,10 @@
 A grasp is executed the way a real arm would: open, go to a pre-grasp pose behind the grasp
 along its approach, move in, close the fingers on whatever is there, lift. The object counts
 as lifted when it rose with the hand and both fingers touch it.
+
+The fingers close at a bounded speed, as a real parallel gripper's do (a Franka Hand's opening
+closes at 0.1 m/s at most). Left to its position servo alone, each finger would slam shut at
+about 2 m/s and kick small round objects out before they are held.
 """
 
 from __future__ import annotations
@@ -21,7 +25,10 @@ PREGRASP_DISTANCE = 0.10
 APPROACH_SPEED = 0.1
 """Hand speed moving in and lifting (m/s)."""
 LIFT_HEIGHT = 0.15
-CLOSE_SECONDS = 0.6
+CLOSE_SPEED = 0.1
+"""How fast the opening closes (m/s; each finger moves at half of it)."""
+SETTLE_SECONDS = 0.3
+"""The fingers keep squeezing this long after their commanded opening reached zero."""
 HOLD_SECONDS = 0.3
 LIFTED_RISE = 0.08
 """An object counts as lifted when it rose this much with the hand (m)."""
@@ -82,9 +89,17 @@ class Hand:
             data.ctrl[actuator] = half
             data.qpos[qpos] = half
 
-    def close(self) -> None:
-        for actuator in self.actuators:
-            self.scene.data.ctrl[actuator] = 0.0
+    def close(self, speed: float = CLOSE_SPEED, settle: float = SETTLE_SECONDS) -> float:
+        """Close the fingers, their commanded opening shrinking at `speed`, while stepping
+        physics; they stop where the object stops them. Returns seconds."""
+        data, timestep = self.scene.data, self.scene.model.opt.timestep
+        start = [float(data.ctrl[actuator]) for actuator in self.actuators]
+        steps = int(np.ceil((max(start) / (speed / 2) + settle) / timestep))
+        for k in range(1, steps + 1):
+            for actuator, half in zip(self.actuators, start):
+                data.ctrl[actuator] = max(0.0, half - speed / 2 * k * timestep)
+            mujoco.mj_step(self.scene.model, data)
+        return steps * timestep
 
     def touching(self) -> dict[int, set[int]]:
         """Object index -> the finger geoms in contact with it."""
@@ -130,8 +145,7 @@ def execute_grasp(hand: Hand, grasp_pose: np.ndarray, width: float) -> GraspOutc
     hand.teleport(pregrasp)
     mujoco.mj_forward(scene.model, scene.data)
     seconds = hand.move_linear(grasp_pose, APPROACH_SPEED)
-    hand.close()
-    seconds += hand.wait(CLOSE_SECONDS)
+    seconds += hand.close()
     lifted = grasp_pose.copy()
     lifted[2, 3] += LIFT_HEIGHT
     seconds += hand.move_linear(lifted, APPROACH_SPEED)
