@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from pcrgn.grasp.lift_study import BANDS, band_of, lift_study, markdown
+import numpy as np
+
+from pcrgn.grasp.lift_study import BANDS, PHYSICAL_PICK, _choose, band_of, lift_study, markdown
 
 
 def _strip(records: list[dict]) -> list[dict]:
@@ -12,6 +14,16 @@ def _strip(records: list[dict]) -> list[dict]:
 def test_band_of_edges() -> None:
     assert band_of(0.0) == "0-10" and band_of(10.0) == "10-20" and band_of(50.0) == "40-50"
     assert len(BANDS) == 5
+
+
+def test_objects_of_categories_not_yet_studied_come_first() -> None:
+    categories = ["apple", "ball", "apple", "can", "ball"]
+    for seed in range(5):
+        chosen = _choose(categories, 2, {"apple"}, np.random.default_rng(seed))
+        assert sorted(categories[i] for i in chosen) == ["ball", "can"]
+        assert len(set(_choose(categories, 5, set(), np.random.default_rng(seed)))) == 5
+    every = _choose(categories, 3, {"apple", "ball", "can"}, np.random.default_rng(0))
+    assert every == [int(i) for i in np.random.default_rng(0).permutation(5)][:3]  # all studied: random order
 
 
 def test_tiny_run_counts_rates_and_determinism(world) -> None:
@@ -27,7 +39,7 @@ def test_tiny_run_counts_rates_and_determinism(world) -> None:
         "best_per_filter",
         "high_score_failures",
     } <= set(a)
-    assert 0 < len(records) <= 3
+    assert 0 < len(records) <= 4  # two band picks, the best, the physical pick
     assert sum("band" in r["roles"] for r in records) <= 2
     for r in records:
         assert {
@@ -54,6 +66,9 @@ def test_tiny_run_counts_rates_and_determinism(world) -> None:
             assert v["rate"] is None or 0.0 <= v["rate"] <= 1.0
             assert 0 <= v["lifted"] <= v["n"]
     assert set(a["best_per_filter"]) == {"none"}
+    picks = [r for r in records if PHYSICAL_PICK in r["roles"]]
+    assert len(picks) <= 1 and a["physical_pick"]["all"]["n"] + a["physical_pick"]["all"]["refused"] == len(picks)
+    assert all(r["score"] > 0 and r["reachable"] for r in picks)
     assert "### By score band" in markdown(first)
     again = lift_study([0], grasps_per_object=2, objects_per_scene=1, seed=3, n_seeds=8, filters=("none",), world=world)
     assert _strip(again["records"]) == _strip(records)

@@ -4,7 +4,10 @@ For target objects in train-split houses, antipodal candidates are sampled on th
 scored with the grasp metric (which ignores the support surface and physics), and grasps spread
 over score bands (and over clear / not clear of the support plane) are executed in MuJoCo, each
 from a freshly reset scene. So is the best-scoring grasp per object under a few physically
-aware filters. `python -m pcrgn.grasp.lift_study --scenes 0,1,2,3 --out out/lift_study.json`
+aware filters, and the one the physical rules' agents execute (`physical.physical_order` on the
+true model: the "physical pick"). Each scene studies objects of categories not yet studied
+first, so a few dozen scenes cover every category.
+`python -m pcrgn.grasp.lift_study --scenes 0,1,2,3 --out out/lift_study.json`
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.gripper import clear_of_plane, gripper_points
 from pcrgn.geometry.transforms import make_pose, transform_points
 from pcrgn.grasp.antipodal import antipodal_grasps
-from pcrgn.grasp.physical import DEEP, INSET_MU, inset_force_closure
+from pcrgn.grasp.physical import DEEP, INSET_MU, inset_force_closure, physical_order
 from pcrgn.sim.navigation import closest_pose, facing, near_point
 from pcrgn.sim.robot import FINGER_LENGTH, ReachError, base_pose, grasps_within_reach
 from pcrgn.sim.world import World, WorldConfig
@@ -50,6 +53,8 @@ GROUPS = {
     "elongated": ("banana", "scissors", "screwdriver"),
     "tool": ("drill", "toy"),
 }
+PHYSICAL_PICK = "physical pick"
+"""The role of the grasp `physical.physical_order` puts first."""
 HAND_CORNERS = 24
 """gripper_points' fingers and base plate (the physical hand's colliding parts; the wrist is not)."""
 FILTERS = (
@@ -101,6 +106,17 @@ def _picks(scores: np.ndarray, clear: np.ndarray, n: int, rng: np.random.Generat
             if queue and len(picked) < n:
                 picked.append(queue.pop(0))
     return picked
+
+
+def _choose(categories: list[str], n: int, studied: set[str], rng: np.random.Generator) -> list[int]:
+    """`n` object indices in random order: one of each category not in `studied` first."""
+    order = [int(i) for i in rng.permutation(len(categories))]
+    fresh: dict[str, int] = {}
+    for i in order:
+        if categories[i] not in studied:
+            fresh.setdefault(categories[i], i)
+    first = list(fresh.values())
+    return (first + [i for i in order if i not in first])[:n]
 
 
 def _stand(world: World, target: np.ndarray, scene_seed: int) -> tuple[float, float, float] | None:
@@ -162,6 +178,9 @@ def _study_object(
         best = next(passing, None)
         if best is not None:
             roles.setdefault(best, []).append(f"best:{name}")
+    pick = int(physical_order(candidates, terms.score, surface, support, reach)[0])
+    if terms.score[pick] > 0 and reach[pick]:
+        roles.setdefault(pick, []).append(PHYSICAL_PICK)
     records = []
     for k in sorted(roles):
         _stand(world, position, scene_seed)
@@ -247,6 +266,7 @@ def aggregate(records: list[dict], filters: tuple[str, ...] = FILTERS) -> dict:
         name: {**_rate(rs), "mean_score": float(np.mean([r["score"] for r in rs])) if rs else None}
         for name, rs in best.items()
     }
+    picks = [r for r in records if PHYSICAL_PICK in r["roles"]]
     return {
         "overall": _rate(records),
         "by_band": _by(records, lambda r: band_of(r["score"])),
@@ -259,6 +279,7 @@ def aggregate(records: list[dict], filters: tuple[str, ...] = FILTERS) -> dict:
         "by_band_tip_widest": _by(records, lambda r: _split(r, r["tip_widest"], "tip widest", "wider behind")),
         "by_band_fc_inside": _by(records, lambda r: _split(r, r["s_fc_inside"] <= INSET_MU, "fc inside", "tip only")),
         "best_per_filter": best,
+        "physical_pick": {"all": _rate(picks), "by_category": _by(picks, lambda r: r["category"])},
         "high_score_failures": {"n": len(failed), "causes": dict(sorted(Counter(map(failure_cause, failed)).items()))},
     }
 
@@ -277,12 +298,12 @@ def lift_study(
     best-scoring reachable grasp per object under each of `filters`."""
     camera = Intrinsics.default(320, 240)
     world = world or World(WorldConfig(head_camera=camera, hand_camera=camera))
-    records, skipped = [], []
+    records, skipped, studied = [], [], set()
     for scene_seed in scene_seeds:
         world.reset(scene_seed, 0)
         rng = np.random.default_rng([seed, scene_seed])
-        chosen = rng.permutation(len(world.house.objects))[:objects_per_scene]
-        for index in sorted(int(i) for i in chosen):
+        chosen = _choose([o.category for o in world.house.objects], objects_per_scene, studied, rng)
+        for index in sorted(chosen):
             attempts = _study_object(
                 world,
                 scene_seed,
@@ -293,6 +314,7 @@ def lift_study(
                 np.random.default_rng([seed, scene_seed, index]),
             )
             records += attempts
+            studied |= {r["category"] for r in attempts}
             if not attempts:  # no stand-off pose on the floor, or no candidate grasp
                 skipped.append([scene_seed, index])
             if verbose:
@@ -329,6 +351,7 @@ def markdown(result: dict) -> str:
         _table("By category group", a["by_group"]),
         _table("By grasp depth (m)", a["by_depth"]),
         _table("Best-scoring reachable grasp per object, by filter", a["best_per_filter"]),
+        _table("The physical pick (physical.physical_order), by category", a["physical_pick"]["by_category"]),
     ]
     causes = a["high_score_failures"]
     parts.append(
