@@ -420,6 +420,7 @@ def seg_eval(
     backend: str = typer.Option("auto", help="auto | torch | onnxruntime."),
     out: Path = typer.Option(Path("out/seg_eval.json"), help="Results JSON (ap, ap50, ap75, per category, latency)."),
     picture: Path = typer.Option(None, help="PNG of predictions beside ground truth (default: beside --out)."),
+    flip: bool = typer.Option(False, "--flip/--no-flip", help="Merge each view's detections with its mirror image's."),
 ) -> None:
     """COCO mask AP of the learned segmenter over the object categories, per category, and its latency."""
     import json
@@ -437,17 +438,20 @@ def seg_eval(
     try:
         LearnedSegmenter(weights, backend=backend)  # a bad weights file fails before any rendering
         images, entries, annotations = collected_views(data) if data is not None else rendered_views(scenes)
-        result = evaluate_segmenter(weights, backend, images, entries, annotations, scenes[0] if scenes else None)
+        result = evaluate_segmenter(
+            weights, backend, images, entries, annotations, scenes[0] if scenes else None, flip=flip
+        )
     except (WeightsError, ValueError, FileNotFoundError) as error:
         raise typer.BadParameter(str(error)) from None
     result["source"] = {"data": str(data)} if data is not None else {"split": split, "seeds": scenes}
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2))
     picture = picture or out.with_suffix(".png")
-    save_predictions(picture, LearnedSegmenter(weights, backend=backend), images, entries, annotations)
+    save_predictions(picture, LearnedSegmenter(weights, backend=backend, flip=flip), images, entries, annotations)
     typer.echo(
         f"mask AP {result['ap']:.3f}  AP50 {result['ap50']:.3f}  AP75 {result['ap75']:.3f} "
-        f"over {result['images']} views; latency {result['latency']}; wrote {out}, {picture}"
+        f"over {result['images']} views{' (with their mirror images)' if flip else ''}; "
+        f"latency {result['latency']}; wrote {out}, {picture}"
     )
 
 

@@ -1,4 +1,5 @@
-"""The segmenter's pieces, worked by hand: boxes, matching, Fast NMS, mask assembly, the network's shapes."""
+"""The segmenter's pieces, worked by hand: boxes, matching, Fast NMS, mask assembly, the mirror
+image's merge, the network's shapes."""
 
 from __future__ import annotations
 
@@ -11,7 +12,15 @@ from pcrgn.perception.learned.categories import SEG_CATEGORIES, category_id
 from pcrgn.perception.learned.data import make_target
 from pcrgn.perception.learned.image import downsample_labels, downsample_rgb
 from pcrgn.perception.learned.model import Yolact, YolactConfig
-from pcrgn.perception.learned.postprocess import PostprocessConfig, binary_masks, box_crop, detect
+from pcrgn.perception.learned.postprocess import (
+    Instances,
+    PostprocessConfig,
+    binary_masks,
+    box_crop,
+    detect,
+    merge_mirrored,
+    mirrored,
+)
 
 SMALL = YolactConfig(width=8, fpn_channels=16, num_prototypes=4)
 
@@ -120,6 +129,42 @@ def test_windowed_masks_equal_the_whole_frame_assembly() -> None:
     reference = (dense_masks(prototypes, coefficients, boxes, (240, 320)) > 0.5).numpy()
     assert fast.shape == reference.shape and fast[0].any() and not fast[3].any()
     assert np.mean(fast != reference) < 1e-5  # at most float rounding right at the threshold
+
+
+def _instances(*detections: tuple[int, float, tuple[int, int, int, int]], size=(6, 10)) -> Instances:
+    """Instances from (class, score, (x0, y0, x1, y1) pixel rectangle) with rectangular masks."""
+    masks = np.zeros((len(detections), *size), dtype=bool)
+    for n, (_, _, (x0, y0, x1, y1)) in enumerate(detections):
+        masks[n, y0:y1, x0:x1] = True
+    boxes = np.array([r for _, _, r in detections], dtype=float).reshape(-1, 4)
+    classes = np.array([c for c, _, _ in detections], dtype=np.int64)
+    return Instances(boxes, classes, np.array([s for _, s, _ in detections], dtype=float), masks)
+
+
+def test_mirrored_detections_land_back_on_the_image() -> None:
+    back = mirrored(_instances((2, 0.7, (1, 0, 3, 2))))
+    assert np.array_equal(back.boxes, [[7.0, 0.0, 9.0, 2.0]])
+    assert np.array_equal(np.argwhere(back.masks[0])[:, 1], [7, 8, 7, 8])  # columns 1-2 -> 7-8
+    assert back.classes.tolist() == [2] and back.scores.tolist() == [0.7]
+
+
+def test_merged_views_average_a_pair_and_halve_a_single_sighting() -> None:
+    config = PostprocessConfig(score_threshold=0.3, nms_iou=0.5)
+    direct = _instances((0, 0.8, (0, 0, 4, 4)), (1, 0.5, (6, 0, 9, 3)), (0, 0.4, (6, 3, 9, 6)))
+    mirror = _instances((0, 0.6, (0, 0, 4, 3)), (0, 0.9, (6, 3, 9, 6)))
+    merged = merge_mirrored(direct, mirror, config)
+    # (0, 0.9) and (0, 0.4) overlap fully: 0.65, the mirror's mask. (0, 0.8) and (0, 0.6): IoU 12/16,
+    # 0.7, the direct mask. The class-1 box is seen once: 0.25, under the threshold.
+    assert merged.scores.tolist() == pytest.approx([0.7, 0.65])
+    assert merged.classes.tolist() == [0, 0]
+    assert np.array_equal(merged.masks[0], direct.masks[0]) and np.array_equal(merged.masks[1], mirror.masks[1])
+    assert np.array_equal(merged.boxes, [[0, 0, 4, 4], [6, 3, 9, 6]])
+    lenient = merge_mirrored(direct, mirror, PostprocessConfig(score_threshold=0.05))
+    assert lenient.scores.tolist() == pytest.approx([0.7, 0.65, 0.25])
+    # A same-view duplicate is dropped, not averaged: its partner must come from the other view.
+    twice = merge_mirrored(_instances((0, 0.8, (0, 0, 4, 4)), (0, 0.6, (0, 0, 4, 4))), _instances(), config)
+    assert twice.scores.tolist() == pytest.approx([0.4])
+    assert len(merge_mirrored(_instances(), _instances(), config)) == 0
 
 
 def test_box_crop_tests_pixel_centres() -> None:

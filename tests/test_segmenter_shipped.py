@@ -13,6 +13,7 @@ from pcrgn.geometry.frame import Frame
 from pcrgn.perception.learned.categories import OBJECT_IDS, SEG_CATEGORIES
 from pcrgn.perception.learned.coco import decode_mask
 from pcrgn.perception.learned.collect import iter_scene_views
+from pcrgn.perception.learned.postprocess import mirrored
 from pcrgn.perception.learned.runtime import LearnedSegmenter
 from pcrgn.perception.learned.weights import SHIPPED, check_manifest, manifest_path
 from pcrgn.perception.registry import shared_segmenter
@@ -24,8 +25,8 @@ GOLDEN_SCENE, GOLDEN_VIEWS = 64, tuple(range(0, 50, 5))
 MEAN_IOU_BAR = 0.68
 """Mean, over the object instances of those views, of the best same-category mask IoU (a missed
 instance counts 0). Measured for the shipped weights (third schedule): 0.73 over 24 instances
-(20 found, at IoU 0.74-0.97; 4 missed); the second schedule's weights measured 0.58 (16 found),
-the first's 0.50 (14 found)."""
+(20 found, at IoU 0.74-0.97; 4 missed), and 0.73 with the mirror image too (`flip`); the second
+schedule's weights measured 0.58 (16 found), the first's 0.50 (14 found)."""
 
 
 def test_the_shipped_files_match_their_manifests() -> None:
@@ -48,8 +49,9 @@ def golden_views(full_world):
     return list(iter_scene_views(GOLDEN_SCENE, 50, randomize=False, world=full_world, indices=GOLDEN_VIEWS))
 
 
-def test_golden_frames_are_segmented_as_measured(golden_views) -> None:
-    segmenter = LearnedSegmenter()
+@pytest.mark.parametrize("flip", [False, True])
+def test_golden_frames_are_segmented_as_measured(golden_views, flip: bool) -> None:
+    segmenter = LearnedSegmenter(flip=flip)
     ious = []
     for view in golden_views:
         found = segmenter.instances(view.image)
@@ -77,12 +79,15 @@ def test_detections_at_the_agents_resolution(golden_views) -> None:
     assert {(d.category, round(d.score, 6)) for d in detections} <= {(d.category, round(d.score, 6)) for d in weak}
 
 
-def test_one_frame_runs_the_network_once(golden_views, monkeypatch) -> None:
-    """`detect` then `candidates` on one frame reuse the network's outputs; a new frame runs it again."""
-    segmenter = LearnedSegmenter()
+@pytest.mark.parametrize("flip", [False, True])
+def test_one_frame_runs_the_network_once(golden_views, monkeypatch, flip: bool) -> None:
+    """`detect` then `candidates` on one frame reuse the network's outputs (one run a view, two
+    with `flip`); a new frame runs it again."""
+    segmenter = LearnedSegmenter(flip=flip)
+    views = 2 if flip else 1
     calls = []
-    network = segmenter.outputs
-    monkeypatch.setattr(segmenter, "outputs", lambda rgb: calls.append(1) or network(rgb))
+    network = segmenter._run
+    monkeypatch.setattr(segmenter, "_run", lambda images: calls.append(1) or network(images))
     frames = [
         Frame(
             "head",
@@ -96,9 +101,20 @@ def test_one_frame_runs_the_network_once(golden_views, monkeypatch) -> None:
     ]
     strong = segmenter.detect(frames[0])
     weak = segmenter.candidates(frames[0], 0.05)
-    assert len(calls) == 1 and len(weak) >= len(strong)
+    assert len(calls) == views and len(weak) >= len(strong)
     segmenter.detect(frames[1])
-    assert len(calls) == 2
+    assert len(calls) == 2 * views
+
+
+def test_flip_treats_a_frame_and_its_mirror_image_alike(golden_views) -> None:
+    """The merge is symmetric: the mirror image's merged detections, mirrored back, are the frame's."""
+    segmenter = LearnedSegmenter(flip=True)
+    for view in golden_views[:3]:
+        found = segmenter.instances(view.image)
+        from_mirror = mirrored(segmenter.instances(np.ascontiguousarray(view.image[:, ::-1])))
+        assert len(found) > 0
+        pairs = sorted(zip(found.classes.tolist(), np.round(found.scores, 5).tolist()))
+        assert pairs == sorted(zip(from_mirror.classes.tolist(), np.round(from_mirror.scores, 5).tolist()))
 
 
 SEARCH_SCENE = 65

@@ -8,13 +8,21 @@ from functools import cache
 from pcrgn.perception.segmenter import GroundTruthSegmenter, Segmenter
 
 
-def _learned() -> Segmenter:
-    from pcrgn.perception.learned.runtime import LearnedSegmenter
+def _learned(flip: bool) -> Callable[[], Segmenter]:
+    def make() -> Segmenter:
+        from pcrgn.perception.learned.runtime import LearnedSegmenter
 
-    return LearnedSegmenter()
+        return LearnedSegmenter(flip=flip)
+
+    return make
 
 
-SEGMENTERS: dict[str, Callable[[], Segmenter]] = {"ground-truth": GroundTruthSegmenter, "learned": _learned}
+SEGMENTERS: dict[str, Callable[[], Segmenter]] = {
+    "ground-truth": GroundTruthSegmenter,
+    "learned": _learned(flip=False),
+    "learned+flip": _learned(flip=True),
+}
+"""`learned+flip` also runs the network on each frame's mirror image and merges the two."""
 
 
 def check_segmenter(name: str) -> str:

@@ -135,5 +135,60 @@ def detect(
     return results
 
 
+def mirrored(instances: Instances) -> Instances:
+    """Detections made on a left-right mirrored image, mirrored back onto the image."""
+    width = instances.masks.shape[2]
+    boxes = instances.boxes.copy()
+    boxes[:, [0, 2]] = width - instances.boxes[:, [2, 0]]
+    masks = np.ascontiguousarray(instances.masks[:, :, ::-1])
+    return Instances(boxes, instances.classes.copy(), instances.scores.copy(), masks)
+
+
+def _mask_iou(masks: np.ndarray, boxes: np.ndarray, i: int, j: int) -> float:
+    """IoU of masks i and j, counted inside the window their two boxes span (nothing lies outside)."""
+    x0, y0 = np.floor(np.minimum(boxes[i, :2], boxes[j, :2])).astype(int).clip(min=0)
+    x1, y1 = np.ceil(np.maximum(boxes[i, 2:], boxes[j, 2:])).astype(int) + 1
+    a, b = masks[i, y0:y1, x0:x1], masks[j, y0:y1, x0:x1]
+    union = np.count_nonzero(a | b)
+    return np.count_nonzero(a & b) / union if union else 0.0
+
+
+def merge_mirrored(direct: Instances, mirror: Instances, config: PostprocessConfig) -> Instances:
+    """One image's detections from the image itself and from its mirror image (`mirrored` back).
+
+    Best score first, each detection is kept with its mask and box, and the same-class
+    detections whose masks overlap it by more than `config.nms_iou` are dropped. Its score
+    becomes the mean of its own and that of the best of them from the other view, 0 where the
+    other view has none: a detection both views make keeps its score, one seen once is halved.
+    Then `config.score_threshold` and `config.max_detections` apply to the merged scores."""
+    both = [
+        np.concatenate([a, b])
+        for a, b in zip(
+            (direct.boxes, direct.classes, direct.scores, direct.masks),
+            (mirror.boxes, mirror.classes, mirror.scores, mirror.masks),
+        )
+    ]
+    boxes, classes, scores, masks = both
+    view = np.repeat([0, 1], [len(direct), len(mirror)])
+    order = np.argsort(-scores, kind="stable")
+    taken = np.zeros(len(scores), dtype=bool)
+    kept, merged = [], []
+    for i in order:
+        if taken[i]:
+            continue
+        taken[i] = True
+        same = [j for j in order if not taken[j] and classes[j] == classes[i]]
+        overlapping = [j for j in same if _mask_iou(masks, boxes, i, j) > config.nms_iou]
+        partner = next((j for j in overlapping if view[j] != view[i]), None)
+        taken[overlapping] = True
+        kept.append(i)
+        merged.append((scores[i] + (scores[partner] if partner is not None else 0.0)) / 2)
+    kept, merged = np.array(kept, dtype=int), np.array(merged, dtype=float)
+    best = np.argsort(-merged, kind="stable")
+    best = best[merged[best] >= config.score_threshold][: config.max_detections]
+    index = kept[best]
+    return Instances(boxes[index].reshape(-1, 4), classes[index], merged[best], masks[index])
+
+
 def _empty(size) -> Instances:
     return Instances(np.zeros((0, 4)), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, *size), dtype=bool))

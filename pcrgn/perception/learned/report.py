@@ -162,18 +162,19 @@ def _overlay(image: np.ndarray, masks: list[np.ndarray], alpha: float = 0.55) ->
 
 
 def evaluate_segmenter(
-    weights: Path | None, backend: str, images, entries, annotations, render_seed: int | None
+    weights: Path | None, backend: str, images, entries, annotations, render_seed: int | None, flip: bool = False
 ) -> dict:
     """Everything `pcrgn seg eval` writes: AP terms, per category, latency of both backends beside the
-    renderer's frame time from the same run, and the run's settings."""
+    renderer's frame time from the same run, and the run's settings (`flip`: `LearnedSegmenter`'s)."""
     torch.set_num_threads(1)
-    segmenter = LearnedSegmenter(weights, backend=backend, postprocess=AP_POSTPROCESS)
+    segmenter = LearnedSegmenter(weights, backend=backend, postprocess=AP_POSTPROCESS, flip=flip)
     result = score_views(segmenter, images, entries, annotations)
     sample = images[:: max(len(images) // 20, 1)][:20]
     latency = {"frame": f"{NETWORK_SCALE * images[0].shape[1]}x{NETWORK_SCALE * images[0].shape[0]}", "threads": 1}
-    latency["torch_ms"] = round(frame_latency(LearnedSegmenter(weights, backend="torch"), sample), 1)
+    latency["torch_ms"] = round(frame_latency(LearnedSegmenter(weights, backend="torch", flip=flip), sample), 1)
     if segmenter.weights.with_suffix(".onnx").is_file():
-        latency["onnxruntime_ms"] = round(frame_latency(LearnedSegmenter(weights, backend="onnxruntime"), sample), 1)
+        onnx = LearnedSegmenter(weights, backend="onnxruntime", flip=flip)
+        latency["onnxruntime_ms"] = round(frame_latency(onnx, sample), 1)
     if render_seed is not None:
         latency["render_ms"] = round(render_latency(render_seed), 1)
     return {
@@ -182,5 +183,6 @@ def evaluate_segmenter(
         "object_instances": sum(a["category_id"] in OBJECT_IDS and not a["iscrowd"] for a in annotations),
         "weights": str(segmenter.weights),
         "backend": segmenter.backend,
+        "flip": flip,
         "latency": latency,
     }

@@ -2,7 +2,9 @@
 
 A frame at the agent's resolution is block-averaged down to the network's input, the network
 runs, and the masks are assembled at the frame's own resolution (the prototypes are upsampled,
-not the binary masks, so edges stay smooth).
+not the binary masks, so edges stay smooth). With `flip`, the network also runs on the mirrored
+frame and the two views' detections are merged (`postprocess.merge_mirrored`): test-time
+augmentation, twice the network time for a higher mask AP.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pcrgn.geometry.frame import Frame
 from pcrgn.perception.learned.categories import SEG_CATEGORIES
 from pcrgn.perception.learned.image import downsample_rgb
 from pcrgn.perception.learned.model import Yolact
-from pcrgn.perception.learned.postprocess import Instances, PostprocessConfig, detect
+from pcrgn.perception.learned.postprocess import Instances, PostprocessConfig, detect, merge_mirrored, mirrored
 from pcrgn.perception.learned.weights import SHIPPED, WeightsError, check_manifest, load_weights
 from pcrgn.perception.segmenter import Detection, Segmenter
 
@@ -78,15 +80,19 @@ class LearnedSegmenter(Segmenter):
         backend: str = "auto",
         postprocess: PostprocessConfig = PostprocessConfig(),
         threads: int = 1,
+        flip: bool = False,
     ):
         """`weights`: a weights file (default: the shipped one). `backend`: torch, onnxruntime, or
         auto (ONNX Runtime when an ONNX graph sits beside the weights, as for the shipped ones).
-        `threads`: CPU threads for inference (1 leaves the other core to the simulator)."""
+        `threads`: CPU threads for inference (1 leaves the other core to the simulator). `flip`:
+        merge the detections of the frame and of its mirror image."""
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
         self.weights = Path(weights) if weights is not None else SHIPPED
         self.model, self.info = load_weights(self.weights)
         self.postprocess = postprocess
+        self.flip = flip
+        self.name = "learned+flip" if flip else "learned"
         onnx_path = self.weights.with_suffix(".onnx")
         if backend == "auto":  # the backend `pcrgn seg export` measured faster, else ONNX Runtime if exported
             measured = check_manifest(self.weights).get("backend")
@@ -97,9 +103,9 @@ class LearnedSegmenter(Segmenter):
         self._run = _OnnxBackend(onnx_path, threads) if backend == "onnxruntime" else _TorchBackend(self.model, threads)
         self.seconds: list[float] = []
         """Wall time of each `detect` or `candidates` call (network and post-processing)."""
-        self._last: tuple[np.ndarray, dict[str, torch.Tensor]] | None = None
-        """The last frame's image and the network's outputs for it: `detect` and `candidates` on
-        one frame run the network once."""
+        self._last: tuple[np.ndarray, list[dict[str, torch.Tensor]]] | None = None
+        """The last frame's image and the network's outputs for it (and for its mirror image, with
+        `flip`): `detect` and `candidates` on one frame run the network once a view."""
 
     @property
     def input_size(self) -> tuple[int, int]:
@@ -108,6 +114,10 @@ class LearnedSegmenter(Segmenter):
     def outputs(self, rgb: np.ndarray) -> dict[str, torch.Tensor]:
         """The network's raw outputs for an (H, W, 3) uint8 image whose size is a whole multiple of
         its input (block-averaged down to it)."""
+        return self._run(self._network_input(rgb))
+
+    def _network_input(self, rgb: np.ndarray) -> np.ndarray:
+        """(1, 3, h, w) float32 in [0, 1]: the image block-averaged down to the network's input."""
         h, w = self.input_size
         factor = rgb.shape[1] // w
         if factor < 1 or rgb.shape[0] != h * factor or rgb.shape[1] != w * factor:
@@ -115,11 +125,27 @@ class LearnedSegmenter(Segmenter):
                 f"image {rgb.shape[1]}x{rgb.shape[0]} is not a whole multiple of the segmenter's input {w}x{h}"
             )
         small = downsample_rgb(rgb, factor)
-        return self._run(np.ascontiguousarray(small.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0)
+        return np.ascontiguousarray(small.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
 
     def instances(self, rgb: np.ndarray) -> Instances:
         """Detections in an image as `outputs` takes it; masks and boxes at the image's own resolution."""
-        return detect(self.outputs(rgb), self.model.anchors, rgb.shape[:2], self.postprocess)[0]
+        return self._instances(self._outputs(rgb), rgb.shape[:2], self.postprocess)
+
+    def _outputs(self, rgb: np.ndarray) -> list[dict[str, torch.Tensor]]:
+        """The network's outputs for the image, and with `flip` for its mirror image."""
+        image = self._network_input(rgb)
+        views = [image, np.ascontiguousarray(image[..., ::-1])] if self.flip else [image]  # block means commute
+        return [self._run(view) for view in views]
+
+    def _instances(self, outputs: list[dict[str, torch.Tensor]], size, config: PostprocessConfig) -> Instances:
+        anchors = self.model.anchors
+        if not self.flip:
+            return detect(outputs[0], anchors, size, config)[0]
+        # Each view down to half the threshold: a weaker partner would add under a quarter of it.
+        view_config = replace(config, score_threshold=config.score_threshold / 2)
+        direct = detect(outputs[0], anchors, size, view_config)[0]
+        mirror = mirrored(detect(outputs[1], anchors, size, view_config)[0])
+        return merge_mirrored(direct, mirror, config)
 
     def detect(self, frame: Frame) -> list[Detection]:
         return self._detections(frame, self.postprocess)
@@ -130,8 +156,8 @@ class LearnedSegmenter(Segmenter):
     def _detections(self, frame: Frame, postprocess: PostprocessConfig) -> list[Detection]:
         started = time.perf_counter()
         if self._last is None or self._last[0] is not frame.rgb:
-            self._last = (frame.rgb, self.outputs(frame.rgb))
-        found = detect(self._last[1], self.model.anchors, frame.rgb.shape[:2], postprocess)[0]
+            self._last = (frame.rgb, self._outputs(frame.rgb))
+        found = self._instances(self._last[1], frame.rgb.shape[:2], postprocess)
         self.seconds.append(time.perf_counter() - started)
         return [
             Detection(SEG_CATEGORIES[int(c)], m, float(s)) for c, s, m in zip(found.classes, found.scores, found.masks)
