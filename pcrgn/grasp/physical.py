@@ -34,9 +34,10 @@ def inset_force_closure(grasps: GraspSet, model: ObjectModelPoints, inset: float
 
 
 DEEP = 0.03
-"""Grasps at least this deep (m) hold far more often: in the lift study every failure of a grasp
-that cleared the support and held inside the fingers was 1-2 cm deep (4 of 23; 0 of 37 at 3 cm
-or more), and so were the val split's top-down mug and can that PCRGN dropped."""
+"""Grasps at least this deep (m) hold far more often: in the first lift study (before the
+fingers' speed limit) every failure of a grasp that cleared the support and held inside the
+fingers was 1-2 cm deep (4 of 23; 0 of 37 at 3 cm or more), and so were the val split's
+top-down mug and can that PCRGN dropped."""
 
 
 def physical_tiers(grasps: GraspSet, model: ObjectModelPoints, support_height: float) -> np.ndarray:
