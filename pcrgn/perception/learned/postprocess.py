@@ -161,14 +161,10 @@ def merge_mirrored(direct: Instances, mirror: Instances, config: PostprocessConf
     becomes the mean of its own and that of the best of them from the other view, 0 where the
     other view has none: a detection both views make keeps its score, one seen once is halved.
     Then `config.score_threshold` and `config.max_detections` apply to the merged scores."""
-    both = [
-        np.concatenate([a, b])
-        for a, b in zip(
-            (direct.boxes, direct.classes, direct.scores, direct.masks),
-            (mirror.boxes, mirror.classes, mirror.scores, mirror.masks),
-        )
-    ]
-    boxes, classes, scores, masks = both
+    boxes = np.concatenate([direct.boxes, mirror.boxes])
+    classes = np.concatenate([direct.classes, mirror.classes])
+    scores = np.concatenate([direct.scores, mirror.scores])
+    masks = np.concatenate([direct.masks, mirror.masks])
     view = np.repeat([0, 1], [len(direct), len(mirror)])
     order = np.argsort(-scores, kind="stable")
     taken = np.zeros(len(scores), dtype=bool)
