@@ -10,7 +10,9 @@ from __future__ import annotations
 import base64
 import itertools
 import json
+import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import threading
@@ -50,6 +52,7 @@ class Browser:
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
             text=True,
+            start_new_session=True,  # its helper processes share its group, to be stopped with it
         )
         port = self._devtools_port()
         threading.Thread(target=self._process.stderr.read, daemon=True).start()  # keep the pipe from filling
@@ -134,7 +137,12 @@ class Browser:
         return self
 
     def __exit__(self, *exc) -> None:
+        """Stop Chromium and every helper it started before removing the profile they write to."""
         self._stack.close()
         self._process.terminate()
         self._process.wait(timeout=self.timeout)
+        try:
+            os.killpg(self._process.pid, signal.SIGKILL)
+        except ProcessLookupError:  # the whole group is gone already
+            pass
         self._profile.cleanup()
