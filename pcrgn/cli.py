@@ -319,6 +319,7 @@ def seg_collect(
         help="Randomise lights and colours (default: on for train seeds 0-63 only).",
     ),
     views: int = typer.Option(None, help="Views per scene (default: 96 for train seeds, 50 for others)."),
+    scale: int = typer.Option(2, help="Downsampling of the 640x480 frames: 2 (320x240) or 1 (as rendered)."),
 ) -> None:
     """Render the segmenter's COCO data set (images, RLE masks) from the robot's viewpoints."""
     from rich.console import Console
@@ -329,7 +330,7 @@ def seg_collect(
     scenes = _scene_seeds(split, seeds)
     writable_folder(out)
     try:
-        config = CollectConfig(views, randomize)
+        config = CollectConfig(views, randomize, scale)
         stats = collect(scenes, out, config, workers, address)
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
@@ -393,6 +394,9 @@ def seg_export(
     weights: Path = typer.Option(..., help="Trained weights (a run's best.pt)."),
     val: Path = typer.Option(..., help="Collected views to time the backends on (e.g. the val set)."),
     out: Path = typer.Option(Path("pcrgn/perception/learned/shipped"), help="Folder for segmenter.pt/.onnx/.json."),
+    input_size: str = typer.Option(
+        None, help="Ship the network at this input, WxH (e.g. 640x480 for one trained on 320x240 windows)."
+    ),
 ) -> None:
     """Ship weights: the checked .pt, its ONNX graph, and a manifest with the faster backend."""
     import sys
@@ -402,8 +406,10 @@ def seg_export(
 
     try:
         images, _, _ = collected_views(val)
-        result = export(weights, out, images[:: max(len(images) // 20, 1)][:20], "pcrgn " + " ".join(sys.argv[1:]))
-    except (WeightsError, FileNotFoundError) as error:
+        size = None if input_size is None else _camera_size(input_size, "--input-size")[::-1]
+        sample = images[:: max(len(images) // 20, 1)][:20]
+        result = export(weights, out, sample, "pcrgn " + " ".join(sys.argv[1:]), size)
+    except (WeightsError, FileNotFoundError, ValueError) as error:
         raise typer.BadParameter(str(error)) from None
     typer.echo(
         f"torch {result['torch_ms']} ms, ONNX Runtime {result['onnxruntime_ms']} ms per 640x480 frame "
@@ -421,10 +427,14 @@ def seg_eval(
     out: Path = typer.Option(Path("out/seg_eval.json"), help="Results JSON (ap, ap50, ap75, per category, latency)."),
     picture: Path = typer.Option(None, help="PNG of predictions beside ground truth (default: beside --out)."),
     flip: bool = typer.Option(False, "--flip/--no-flip", help="Merge each view's detections with its mirror image's."),
+    scale: int = typer.Option(
+        None, help="Render views at 640x480 (1) or 320x240 (2); default: the segmenter's input resolution."
+    ),
 ) -> None:
     """COCO mask AP of the learned segmenter over the object categories, per category, and its latency."""
     import json
 
+    from pcrgn.perception.learned.categories import FRAME_SIZE
     from pcrgn.perception.learned.report import collected_views, evaluate_segmenter, rendered_views, save_predictions
     from pcrgn.perception.learned.runtime import LearnedSegmenter
     from pcrgn.perception.learned.weights import WeightsError
@@ -436,14 +446,16 @@ def seg_eval(
     if picture is not None:
         writable_file(picture, "--picture")
     try:
-        LearnedSegmenter(weights, backend=backend)  # a bad weights file fails before any rendering
-        images, entries, annotations = collected_views(data) if data is not None else rendered_views(scenes)
+        checked = LearnedSegmenter(weights, backend=backend)  # a bad weights file fails before any rendering
+        if scale is None:
+            scale = FRAME_SIZE[1] // checked.input_size[1]
+        images, entries, annotations = collected_views(data) if data is not None else rendered_views(scenes, scale)
         result = evaluate_segmenter(
             weights, backend, images, entries, annotations, scenes[0] if scenes else None, flip=flip
         )
     except (WeightsError, ValueError, FileNotFoundError) as error:
         raise typer.BadParameter(str(error)) from None
-    result["source"] = {"data": str(data)} if data is not None else {"split": split, "seeds": scenes}
+    result["source"] = {"data": str(data)} if data is not None else {"split": split, "seeds": scenes, "scale": scale}
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2))
     picture = picture or out.with_suffix(".png")

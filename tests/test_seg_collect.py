@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from pcrgn.agents import pcrgn_agent
 from pcrgn.cli import app
 from pcrgn.perception.learned import views as views_module
-from pcrgn.perception.learned.categories import MIN_AREA, NETWORK_SCALE, category_id, coco_categories
+from pcrgn.perception.learned.categories import MIN_AREA, NETWORK_SCALE, category_id, coco_categories, min_area
 from pcrgn.perception.learned.coco import category_image_counts, decode_mask
 from pcrgn.perception.learned.collect import (
     CollectConfig,
@@ -131,6 +131,23 @@ def test_val_views_render_exactly_as_the_benchmark(world):
             benchmark.move_hand(np.array(pose["hand"]))
         frame = benchmark.sensors(view.entry["camera"])
         assert np.array_equal(downsample_rgb(frame.rgb, NETWORK_SCALE), view.image)
+
+
+def test_full_resolution_views_are_the_frames_the_smaller_ones_are_made_from(world, tmp_path):
+    small = next(iter_scene_views(VAL_SEED, 1, False, world, indices=[7]))
+    full = next(iter_scene_views(VAL_SEED, 1, False, world, indices=[7], scale=1))
+    assert full.image.shape == (480, 640, 3) and full.entry["width"] == 640 and full.entry["height"] == 480
+    assert np.array_equal(downsample_rgb(full.image, NETWORK_SCALE), small.image)
+    assert np.array_equal(full.labels[1::2, 1::2], small.labels)
+    assert min_area(1) == 4 * MIN_AREA and min_area(2) == MIN_AREA
+    for a in full.annotations:
+        assert a["iscrowd"] == int(a["area"] < 4 * MIN_AREA)
+    with pytest.raises(ValueError, match="scale must be one of"):
+        CollectConfig(scale=3)
+    stats = collect([VAL_SEED], tmp_path, CollectConfig(views=1, scale=1))
+    assert json.loads((tmp_path / "annotations.json").read_text())["info"]["scale"] == 1 and stats["images"] == 1
+    with pytest.raises(ValueError, match="collected with"):  # a set has one scale
+        collect([VAL_SEED], tmp_path, CollectConfig(views=1))
 
 
 def test_cli_collect_and_its_errors(tmp_path):

@@ -9,7 +9,7 @@ import torch
 
 from pcrgn.perception.learned.boxes import anchors_for, box_iou, decode, encode, fast_nms, match
 from pcrgn.perception.learned.categories import SEG_CATEGORIES, category_id
-from pcrgn.perception.learned.data import make_target
+from pcrgn.perception.learned.data import make_target, reduce_to_input
 from pcrgn.perception.learned.image import downsample_labels, downsample_rgb
 from pcrgn.perception.learned.model import Yolact, YolactConfig
 from pcrgn.perception.learned.postprocess import (
@@ -217,6 +217,44 @@ def test_network_shapes_and_detection_output() -> None:
     found = detect(outputs, model.anchors, (480, 640), PostprocessConfig(score_threshold=0.0, max_detections=5))
     assert len(found) == 2 and found[0].masks.shape == (5, 480, 640)
     assert np.all(np.isfinite(found[0].boxes)) and np.all(found[0].boxes <= 640)
+
+
+def test_a_network_trained_at_one_input_runs_at_another_with_the_same_anchors_in_pixels() -> None:
+    trained, shipped = Yolact(SMALL), Yolact(SMALL.at_input(480, 640))
+    assert shipped.config.input_height == 480 and shipped.config.anchor_scales[0] == (6.0, 10.0)
+    assert torch.equal(shipped.anchors, trained.anchors_at(480, 640))
+    # the first P3 anchor: 12 px square at 320x240 and at 640x480 (0.5 scale, 1:1 aspect is the 2nd shape)
+    for model, (h, w) in ((trained, (240, 320)), (shipped, (480, 640))):
+        assert torch.allclose(model.anchors[1, 2:] * torch.tensor([w, h]), torch.tensor([12.0, 12.0]))
+    assert len(shipped.anchors) == (60 * 80 + 30 * 40 + 15 * 20 + 8 * 10) * 6
+
+
+def test_a_larger_frame_becomes_the_input_whole_or_as_a_window_at_full_resolution() -> None:
+    rgb = np.random.default_rng(0).integers(0, 256, (8, 12, 3), dtype=np.uint8)
+    masks = np.zeros((2, 8, 12), dtype=np.uint8)
+    masks[0, 6:8, 10:12] = 1  # an object in the bottom-right corner
+    masks[1, 0:2, 0:4] = 1  # furniture
+    anns = [
+        {"category_id": 1, "iscrowd": 0, "bbox": [10, 6, 2, 2]},
+        {"category_id": category_id("table"), "iscrowd": 0, "bbox": [0, 0, 4, 2]},
+    ]
+    kinds = set()
+    for seed in range(40):
+        image, reduced = reduce_to_input(rgb, masks, anns, (4, 6), np.random.default_rng(seed))
+        assert image.shape == (4, 6, 3) and reduced.shape == (2, 4, 6)
+        if np.array_equal(image, downsample_rgb(rgb, 2)):
+            kinds.add("whole")
+            assert np.array_equal(reduced, masks[:, 1::2, 1::2])
+        else:
+            kinds.add("window")
+            offsets = [(y, x) for y in range(5) for x in range(7) if np.array_equal(image, rgb[y : y + 4, x : x + 6])]
+            assert len(offsets) == 1
+            ((y, x),) = offsets
+            assert np.array_equal(reduced, masks[:, y : y + 4, x : x + 6])
+            assert y + 4 > 7 - 1 and x + 6 > 11 - 1 and reduced[0].sum() > 0  # it holds the object's centre
+    assert kinds == {"whole", "window"}
+    with pytest.raises(ValueError, match="whole multiple"):
+        reduce_to_input(rgb, masks, anns, (5, 6), np.random.default_rng(0))
 
 
 def test_config_rejects_bad_values() -> None:

@@ -8,7 +8,9 @@ import json
 import numpy as np
 import pytest
 import torch
+from typer.testing import CliRunner
 
+from pcrgn.cli import app
 from pcrgn.perception.learned.collect import CollectConfig, collect, scene_views
 from pcrgn.perception.learned.model import YolactConfig
 from pcrgn.perception.learned.report import export
@@ -144,3 +146,33 @@ def test_a_new_run_can_start_from_trained_weights(trained_weights, dataset, tmp_
     assert f"initialised from {trained_weights}" in (tmp_path / "more" / "log.txt").read_text()
     with pytest.raises(ValueError, match="another shape"):
         train(dataset, dataset, tmp_path / "other", tiny(2, model=YolactConfig(width=12)), init=trained_weights)
+
+
+def test_a_network_trained_on_windows_of_full_frames_ships_at_full_resolution(
+    trained_weights, dataset, tmp_path
+) -> None:
+    full = tmp_path / "full"
+    collect([0], full, CollectConfig(views=3, scale=1))
+    train(full, full, tmp_path / "run", tiny(2), init=trained_weights)  # 320x240 windows, val on 640x480 frames
+    assert "val step 2" in (tmp_path / "run" / "log.txt").read_text()
+    frames = [view.image for view in scene_views(0, views=2, scale=1)]
+    export(tmp_path / "run" / "best.pt", tmp_path / "shipped", frames, "full", input_size=(480, 640))
+    shipped = LearnedSegmenter(tmp_path / "shipped" / "segmenter.pt", backend="torch")
+    assert shipped.input_size == (480, 640) and shipped.info["trained_input"] == [240, 320]
+    trained, _ = load_weights(tmp_path / "run" / "best.pt")
+    assert torch.equal(shipped.model.anchors, trained.anchors_at(480, 640))
+    with torch.no_grad():  # the same network: the frame's outputs as the trained weights give them
+        expected = trained(torch.from_numpy(frames[0]).permute(2, 0, 1)[None].float() / 255.0)
+    for name, value in shipped.outputs(frames[0]).items():
+        assert torch.allclose(value, expected[name], atol=1e-5), name
+    onnx = LearnedSegmenter(tmp_path / "shipped" / "segmenter.pt", backend="onnxruntime")
+    assert np.array_equal(onnx.instances(frames[0]).classes, shipped.instances(frames[0]).classes)
+    weights = ["--weights", str(tmp_path / "shipped" / "segmenter.pt")]
+    result = CliRunner().invoke(app, ["seg", "eval", "--data", str(full), *weights, "--out", str(tmp_path / "r.json")])
+    assert result.exit_code == 0, result.output
+    scored = json.loads((tmp_path / "r.json").read_text())
+    assert 0 <= scored["ap"] <= 1 and scored["images"] == 3 and scored["latency"]["frame"] == "640x480"
+    result = CliRunner().invoke(
+        app, ["seg", "eval", "--data", str(dataset), *weights, "--out", str(tmp_path / "s.json")]
+    )
+    assert result.exit_code == 2 and "not a whole multiple of the segmenter's input 640x480" in result.output

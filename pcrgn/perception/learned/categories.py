@@ -15,13 +15,27 @@ SEG_CATEGORIES: tuple[str, ...] = tuple(OBJECT_CATEGORIES) + tuple(FURNITURE_CAT
 OBJECT_IDS: tuple[int, ...] = tuple(range(1, len(OBJECT_CATEGORIES) + 1))
 """COCO ids of the graspable object categories (the ones the AP goals average over)."""
 
+FRAME_SIZE = (480, 640)
+"""(height, width) of the agent's head and hand frames, which the segmenter is given."""
+
 NETWORK_SCALE = 2
-"""The network sees the agent's 640x480 frames downsampled by this factor (320x240)."""
+"""The shipped network's default: the agent's 640x480 frames downsampled by this factor (320x240)."""
+
+SCALES = (1, 2)
+"""Factors a data set can be collected at: 640x480 as rendered, or 320x240."""
 
 MIN_AREA = 16
 """Instances smaller than this many pixels at network resolution are marked `iscrowd` (ignored
 by training and by COCO's AP): a few pixels carry no shape, and the agent closes in on what it
 wants before it needs a mask (an apple 4 m away is about 6x6 px at 320x240)."""
+
+
+def min_area(scale: int) -> int:
+    """`MIN_AREA` in pixels of a set collected at `scale`: the same instances are ignored at 640x480
+    (64 px) as at 320x240 (16 px)."""
+    if scale not in SCALES:
+        raise ValueError(f"collection scale must be one of {SCALES}, got {scale}")
+    return MIN_AREA * (NETWORK_SCALE // scale) ** 2
 
 
 def category_id(category: str) -> int:

@@ -49,8 +49,9 @@ def decode_mask(rle: dict) -> np.ndarray:
     return mask_utils.decode(rle).astype(bool)
 
 
-def annotate(labels: np.ndarray, instances: tuple[Instance, ...], image: int) -> list[dict]:
-    """COCO annotations of an instance-id image (0 = background; ids index `instances` from 1)."""
+def annotate(labels: np.ndarray, instances: tuple[Instance, ...], image: int, min_area: int = MIN_AREA) -> list[dict]:
+    """COCO annotations of an instance-id image (0 = background; ids index `instances` from 1);
+    instances under `min_area` pixels are crowd."""
     annotations = []
     ids, areas = np.unique(labels, return_counts=True)
     for instance_id, area in zip(ids.tolist(), areas.tolist()):
@@ -70,7 +71,7 @@ def annotate(labels: np.ndarray, instances: tuple[Instance, ...], image: int) ->
                 "segmentation": encode_mask(mask),
                 "area": int(area),
                 "bbox": bbox,
-                "iscrowd": int(area < MIN_AREA),
+                "iscrowd": int(area < min_area),
                 "instance_id": int(instance_id),
             }
         )

@@ -1,8 +1,9 @@
 """`pcrgn seg collect`: the segmenter's data set, rendered in the simulator as the robot sees it.
 
 For each scene seed the views of `views.plan_views` are rendered at the agent's 640x480 with
-ground-truth segmentation, reduced by `NETWORK_SCALE` (`image.downsample_rgb` /
-`downsample_labels`) to what the network sees, and written as COCO: ``DIR/images/*.png`` and
+ground-truth segmentation, reduced by the collection scale (`NETWORK_SCALE`, 320x240, unless
+told otherwise; `image.downsample_rgb` / `downsample_labels`) to what the network sees, and
+written as COCO: ``DIR/images/*.png`` and
 ``DIR/annotations.json`` (RLE masks, the shared category table). Train scenes (seeds 0-63) are
 rendered with randomised lights and colours by default (`pcrgn.sim.appearance`); other seeds as
 the benchmark renders them.
@@ -25,7 +26,7 @@ import numpy as np
 
 from pcrgn.parallel import job_progress, run_jobs
 from pcrgn.perception.learned import coco
-from pcrgn.perception.learned.categories import NETWORK_SCALE
+from pcrgn.perception.learned.categories import NETWORK_SCALE, min_area
 from pcrgn.perception.learned.image import downsample_labels, downsample_rgb
 from pcrgn.perception.learned.views import SceneLayout, ViewSpec, plan_view, plan_views
 from pcrgn.sim.splits import SPLITS
@@ -43,13 +44,13 @@ class SegView(NamedTuple):
     """One collected frame at network resolution."""
 
     image: np.ndarray
-    """(240, 320, 3) uint8 RGB."""
+    """(240, 320, 3) uint8 RGB (480x640 at scale 1)."""
     annotations: list[dict]
     """COCO annotations (RLE masks, `image_id` = entry["id"])."""
     entry: dict
     """The COCO `images` entry: id, file_name, size, scene_seed, view, camera, randomized, pose."""
     labels: np.ndarray
-    """(240, 320) int32 simulator instance ids (0 = background)."""
+    """(240, 320) int32 simulator instance ids (0 = background), as the image."""
 
 
 @dataclass(frozen=True)
@@ -60,8 +61,11 @@ class CollectConfig:
     """Views per scene; None: `TRAIN_VIEWS` for train seeds, `EVAL_VIEWS` for the others."""
     randomize: bool | None = None
     """Appearance randomisation; None: on for train seeds only."""
+    scale: int = NETWORK_SCALE
+    """Downsampling of the 640x480 frames (`categories.SCALES`)."""
 
     def __post_init__(self) -> None:
+        min_area(self.scale)  # checks the scale
         if self.views is not None and not 1 <= self.views < coco.MAX_VIEWS:
             raise ValueError(f"views per scene must be in [1, {coco.MAX_VIEWS}), got {self.views}")
 
@@ -83,9 +87,15 @@ def scene_layout(world) -> SceneLayout:
 
 
 def iter_scene_views(
-    seed: int, views: int, randomize: bool, world=None, indices: Iterable[int] | None = None
+    seed: int,
+    views: int,
+    randomize: bool,
+    world=None,
+    indices: Iterable[int] | None = None,
+    scale: int = NETWORK_SCALE,
 ) -> Iterator[SegView]:
-    """Render the views of scene `seed` (view indices 0..views-1, or `indices`), one at a time."""
+    """Render the views of scene `seed` (view indices 0..views-1, or `indices`), one at a time,
+    downsampled by `scale`."""
     from pcrgn.sim.appearance import randomized
     from pcrgn.sim.world import World
 
@@ -100,14 +110,16 @@ def iter_scene_views(
                 frame = _capture(world, spec)
         else:
             frame = _capture(world, spec)
-        yield _seg_view(world, seed, spec, frame, randomize)
+        yield _seg_view(world, seed, spec, frame, randomize, scale)
 
 
-def scene_views(seed: int, randomize: bool = False, views: int | None = None, world=None) -> list[SegView]:
+def scene_views(
+    seed: int, randomize: bool = False, views: int | None = None, world=None, scale: int = NETWORK_SCALE
+) -> list[SegView]:
     """Every view of scene `seed` in memory (nothing written): by default the collector's view
     count for that seed, as the benchmark renders it (no randomisation). For evaluation."""
-    count = CollectConfig(views).views_for(seed)
-    return list(iter_scene_views(seed, count, randomize, world))
+    count = CollectConfig(views, scale=scale).views_for(seed)
+    return list(iter_scene_views(seed, count, randomize, world, scale=scale))
 
 
 def _capture(world, spec: ViewSpec):
@@ -118,12 +130,12 @@ def _capture(world, spec: ViewSpec):
     return world.sensors(spec.camera, segmentation=True)
 
 
-def _seg_view(world, seed: int, spec: ViewSpec, frame, randomize: bool) -> SegView:
-    image = downsample_rgb(frame.rgb, NETWORK_SCALE)
-    labels = downsample_labels(frame.segmentation, NETWORK_SCALE).astype(np.int32)
+def _seg_view(world, seed: int, spec: ViewSpec, frame, randomize: bool, scale: int) -> SegView:
+    image = downsample_rgb(frame.rgb, scale)
+    labels = downsample_labels(frame.segmentation, scale).astype(np.int32)
     height, width = labels.shape
     entry = coco.image_entry(seed, spec.index, width, height, spec.camera, randomize, pose=spec.to_json())
-    annotations = coco.annotate(labels, world.house.instances, entry["id"])
+    annotations = coco.annotate(labels, world.house.instances, entry["id"], min_area(scale))
     return SegView(image, annotations, entry, labels)
 
 
@@ -138,7 +150,7 @@ def _shard_header(seed: int, config: CollectConfig) -> dict:
         "scene_seed": seed,
         "views": config.views_for(seed),
         "randomize": config.randomize_for(seed),
-        "scale": NETWORK_SCALE,
+        "scale": config.scale,
     }
 
 
@@ -159,7 +171,7 @@ def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
     start = time.perf_counter()
     header = _shard_header(seed, config)
     images, annotations = [], []
-    for view in iter_scene_views(seed, header["views"], header["randomize"], _WORLD):
+    for view in iter_scene_views(seed, header["views"], header["randomize"], _WORLD, scale=config.scale):
         Image.fromarray(view.image).save(out / view.entry["file_name"])
         images.append(view.entry)
         annotations.extend(view.annotations)
@@ -186,12 +198,17 @@ def merge(out: Path) -> dict:
     """Merge every shard in ``out/shards`` into ``out/annotations.json``; the dataset dict."""
     out = Path(out)
     images, annotations, info = [], [], {"scenes": []}
+    scales = set()
     for path in sorted((out / "shards").glob("*.json"), key=lambda p: int(p.stem)):
         shard = json.loads(path.read_text())
+        scales.add(shard["scale"])
         images.extend(shard["images"])
         annotations.extend(shard["annotations"])
         info["scenes"].append({k: shard[k] for k in ("scene_seed", "views", "randomize", "seconds")})
-    dataset = coco.coco_dataset(images, annotations, {"format": FORMAT, "scale": NETWORK_SCALE, **info})
+    if len(scales) > 1:
+        raise ValueError(f"{out}/shards mixes collection scales {sorted(scales)}: one data set has one scale")
+    scale = scales.pop() if scales else NETWORK_SCALE
+    dataset = coco.coco_dataset(images, annotations, {"format": FORMAT, "scale": scale, **info})
     coco.write_json(out / "annotations.json", dataset)
     return dataset
 

@@ -1,4 +1,10 @@
-"""A collected COCO set as training samples: images in memory, masks decoded per sample, augmentation."""
+"""A collected COCO set as training samples: images in memory, masks decoded per sample, augmentation.
+
+A set collected at 640x480 trains a network whose input is 320x240 on two kinds of sample: the
+whole frame block-averaged to the input, exactly as the runtime feeds a 320x240 network, and a
+320x240 window at full resolution, the scale at which that network, anchors unchanged in pixels,
+sees whole 640x480 frames (`YolactConfig.at_input`). Each step costs what a 320x240 step costs.
+"""
 
 from __future__ import annotations
 
@@ -11,8 +17,12 @@ import torch.nn.functional as F
 from PIL import Image
 from pycocotools import mask as mask_utils
 
-from pcrgn.perception.learned.categories import MIN_AREA, SEG_CATEGORIES
+from pcrgn.perception.learned.categories import MIN_AREA, OBJECT_IDS, SEG_CATEGORIES
+from pcrgn.perception.learned.image import downsample_rgb
 from pcrgn.perception.learned.loss import Target
+
+WHOLE_FRAME = 0.5
+"""Chance that a sample of a set larger than the network's input is the whole frame, downsampled."""
 
 
 class SegDataset:
@@ -40,18 +50,49 @@ class SegDataset:
     def __len__(self) -> int:
         return len(self.images_info)
 
-    def sample(self, index: int, rng: np.random.Generator | None = None) -> tuple[torch.Tensor, Target]:
-        """Image (3, H, W) in 0..1 and its target; augmented when `rng` is given."""
+    def sample(
+        self, index: int, rng: np.random.Generator | None = None, size: tuple[int, int] | None = None
+    ) -> tuple[torch.Tensor, Target]:
+        """Image (3, H, W) in 0..1 and its target; augmented when `rng` is given. With `size` (h, w),
+        a whole fraction of the images' own, and `rng`: the whole frame downsampled to `size` or a
+        window of that size at full resolution (module docstring)."""
         anns = self.annotations[self.images_info[index]["id"]]
-        image = torch.from_numpy(self.images[index]).permute(2, 0, 1).float() / 255.0
+        rgb = self.images[index]
         if anns:
-            masks = torch.from_numpy(mask_utils.decode([a["segmentation"] for a in anns])).permute(2, 0, 1).float()
+            masks = mask_utils.decode([a["segmentation"] for a in anns]).transpose(2, 0, 1)
         else:
-            masks = torch.zeros((0, self.height, self.width))
+            masks = np.zeros((0, self.height, self.width), dtype=np.uint8)
         classes = torch.tensor([a["category_id"] - 1 for a in anns], dtype=torch.long)
+        if rng is not None and size is not None and size != (self.height, self.width):
+            rgb, masks = reduce_to_input(rgb, masks, anns, size, rng)
+        image = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float() / 255.0
+        masks = torch.from_numpy(np.ascontiguousarray(masks)).float()
         if rng is not None:
             image, masks = augment(image, masks, rng)
         return image, make_target(masks, classes)
+
+
+def reduce_to_input(
+    rgb: np.ndarray, masks: np.ndarray, anns: list[dict], size: tuple[int, int], rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """The frame at `size`: downsampled whole (`WHOLE_FRAME` of the time), else a full-resolution
+    window holding the centre of a random object instance (anywhere in it), or anywhere if none."""
+    (h, w), (height, width) = size, rgb.shape[:2]
+    factor = width // w
+    if factor < 1 or (height, width) != (h * factor, w * factor):
+        raise ValueError(f"images {width}x{height} are not a whole multiple of the network's input {w}x{h}")
+    if rng.random() < WHOLE_FRAME:
+        offset = factor // 2  # masks as `image.downsample_labels` reduces a label image
+        return downsample_rgb(rgb, factor), masks[:, offset::factor, offset::factor]
+    objects = [a for a in anns if a["category_id"] in OBJECT_IDS and not a["iscrowd"]]
+    if objects:
+        x, y, bw, bh = objects[int(rng.integers(len(objects)))]["bbox"]
+        cx, cy = x + bw / 2, y + bh / 2
+        y0 = int(np.clip(cy - rng.uniform(0, h), 0, height - h))
+        x0 = int(np.clip(cx - rng.uniform(0, w), 0, width - w))
+    else:
+        y0, x0 = int(rng.integers(0, height - h + 1)), int(rng.integers(0, width - w + 1))
+    return rgb[y0 : y0 + h, x0 : x0 + w], masks[:, y0 : y0 + h, x0 : x0 + w]
 
 
 def make_target(masks: torch.Tensor, classes: torch.Tensor) -> Target:

@@ -8,7 +8,7 @@ cropped to its box. A semantic-segmentation branch on P3 helps training and is n
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import torch
 import torch.nn.functional as F
@@ -51,6 +51,13 @@ class YolactConfig:
     @property
     def anchors_per_cell(self) -> int:
         return len(self.aspect_ratios) * len(self.anchor_scales[0])
+
+    def at_input(self, height: int, width: int) -> YolactConfig:
+        """The same network run at another input size with the same anchors in pixels: the weights
+        of a network trained on 320x240 windows of 640x480 frames run on whole 640x480 frames."""
+        factor = self.input_height / height
+        scales = tuple(tuple(s * factor for s in level) for level in self.anchor_scales)
+        return replace(self, input_height=height, input_width=width, anchor_scales=scales)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -180,19 +187,20 @@ class Yolact(nn.Module):
         self.head = Head(config.fpn_channels, config.anchors_per_cell, config.num_classes, config.num_prototypes)
         self.semantic = nn.Conv2d(config.fpn_channels, config.num_classes, 1)
         nn.init.constant_(self.semantic.bias, -4.6)  # a 1% prior: most pixels hold no given class
-        self.register_buffer("anchors", self._anchors(), persistent=False)
+        self.register_buffer("anchors", self.anchors_at(config.input_height, config.input_width), persistent=False)
 
-    def _anchors(self) -> torch.Tensor:
+    def anchors_at(self, height: int, width: int) -> torch.Tensor:
+        """(A, 4) anchors of an input of `height` x `width`, sized in pixels as at the configured input
+        (a fully convolutional network runs at any size that divides by its strides)."""
         c = self.config
         with torch.no_grad():
+            training = self.training
             self.eval()
-            levels = self.fpn(self.backbone(torch.zeros(1, 3, c.input_height, c.input_width)))
-            self.train()
+            levels = self.fpn(self.backbone(torch.zeros(1, 3, height, width)))
+            self.train(training)
         scale = c.input_height / 240.0
         scales = [tuple(s * scale for s in level) for level in c.anchor_scales]
-        return anchors_for(
-            [tuple(p.shape[-2:]) for p in levels], scales, c.aspect_ratios, (c.input_height, c.input_width)
-        )
+        return anchors_for([tuple(p.shape[-2:]) for p in levels], scales, c.aspect_ratios, (height, width))
 
     def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]:
         """`images` (B, 3, H, W) float in 0..1. Returns `classes` (B, A, C+1) logits, `boxes` (B, A, 4)

@@ -13,24 +13,26 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pcrgn.perception.learned.categories import NETWORK_SCALE, OBJECT_IDS, SEG_CATEGORIES
+from pcrgn.perception.learned.categories import FRAME_SIZE, NETWORK_SCALE, OBJECT_IDS, SEG_CATEGORIES
 from pcrgn.perception.learned.coco import decode_mask
 from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
+from pcrgn.perception.learned.model import Yolact
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
 from pcrgn.perception.learned.weights import SHIPPED, load_weights, manifest_path, save_weights, write_manifest
 from pcrgn.viz.frames import instance_colours, label_mask
 
 
-def rendered_views(seeds: list[int]) -> tuple[list[np.ndarray], list[dict], list[dict]]:
-    """(images, COCO image entries, annotations) of the seeds' collector views, unrandomised."""
+def rendered_views(seeds: list[int], scale: int = NETWORK_SCALE) -> tuple[list[np.ndarray], list[dict], list[dict]]:
+    """(images, COCO image entries, annotations) of the seeds' collector views, unrandomised,
+    downsampled by `scale`."""
     from pcrgn.perception.learned.collect import scene_views
     from pcrgn.sim.world import World
 
     world = World()
     images, entries, annotations = [], [], []
     for seed in seeds:
-        for view in scene_views(seed, randomize=False, world=world):
+        for view in scene_views(seed, randomize=False, world=world, scale=scale):
             images.append(view.image)
             entries.append(view.entry)
             annotations += view.annotations
@@ -54,9 +56,16 @@ def score_views(segmenter: LearnedSegmenter, images, entries, annotations) -> di
     return mask_ap(entries, annotations, predictions)
 
 
+def agent_frames(images) -> list[np.ndarray]:
+    """Collected images as the agent's 640x480 frames (each pixel repeated), which every segmenter
+    takes whatever its input size."""
+    factor = FRAME_SIZE[1] // images[0].shape[1]
+    return [np.repeat(np.repeat(i, factor, axis=0), factor, axis=1) for i in images]
+
+
 def frame_latency(segmenter: LearnedSegmenter, images, repeats: int = 1) -> float:
-    """Median ms of `detect` on frames at the agent's resolution (the images upsampled back)."""
-    frames = [np.repeat(np.repeat(i, NETWORK_SCALE, axis=0), NETWORK_SCALE, axis=1) for i in images]
+    """Median ms of `detect` on frames at the agent's resolution (the images upsampled to it)."""
+    frames = agent_frames(images)
     segmenter.instances(frames[0])  # warm-up
     times = []
     for _ in range(repeats):
@@ -95,12 +104,19 @@ def backends_agree(a: LearnedSegmenter, b: LearnedSegmenter, images, tolerance: 
     return same and worst <= tolerance, worst
 
 
-def export(weights: Path, out: Path, images, command: str) -> dict:
+def export(weights: Path, out: Path, images, command: str, input_size: tuple[int, int] | None = None) -> dict:
     """Copy `weights` to `out`/segmenter.pt with its ONNX graph; time torch against ONNX Runtime on
-    `images` in one run and record the faster backend (ONNX Runtime only if the outputs agree)."""
+    `images` in one run and record the faster backend (ONNX Runtime only if the outputs agree).
+    `input_size` (height, width): ship the network at that input, anchors unchanged in pixels
+    (`YolactConfig.at_input`); by default at the input it was trained at."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     model, info = load_weights(weights)
+    if input_size is not None and input_size != (model.config.input_height, model.config.input_width):
+        trained = model
+        model = Yolact(trained.config.at_input(*input_size)).eval()
+        model.load_state_dict(trained.state_dict())
+        info = {**info, "trained_input": [trained.config.input_height, trained.config.input_width]}
     target = out / SHIPPED.name
     for shipped in (target, target.with_suffix(".onnx")):  # the old manifests describe the old files
         manifest_path(shipped).unlink(missing_ok=True)
@@ -108,7 +124,7 @@ def export(weights: Path, out: Path, images, command: str) -> dict:
     export_onnx(model, target.with_suffix(".onnx"))
     on_torch, on_onnx = LearnedSegmenter(target, backend="torch"), LearnedSegmenter(target, backend="onnxruntime")
     torch_ms, onnx_ms = frame_latency(on_torch, images), frame_latency(on_onnx, images)
-    agree, difference = backends_agree(on_torch, on_onnx, images[:8])
+    agree, difference = backends_agree(on_torch, on_onnx, agent_frames(images[:8]))
     backend = "onnxruntime" if agree and onnx_ms < torch_ms else "torch"
     timing = {"torch_ms": round(torch_ms, 1), "onnxruntime_ms": round(onnx_ms, 1), "max_output_difference": difference}
     write_manifest(target, {"backend": backend, "command": command, "info": info, "latency": timing})
@@ -170,7 +186,7 @@ def evaluate_segmenter(
     segmenter = LearnedSegmenter(weights, backend=backend, postprocess=AP_POSTPROCESS, flip=flip)
     result = score_views(segmenter, images, entries, annotations)
     sample = images[:: max(len(images) // 20, 1)][:20]
-    latency = {"frame": f"{NETWORK_SCALE * images[0].shape[1]}x{NETWORK_SCALE * images[0].shape[0]}", "threads": 1}
+    latency = {"frame": f"{FRAME_SIZE[1]}x{FRAME_SIZE[0]}", "threads": 1}
     latency["torch_ms"] = round(frame_latency(LearnedSegmenter(weights, backend="torch", flip=flip), sample), 1)
     if segmenter.weights.with_suffix(".onnx").is_file():
         onnx = LearnedSegmenter(weights, backend="onnxruntime", flip=flip)

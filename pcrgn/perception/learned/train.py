@@ -66,19 +66,22 @@ def learning_rate(config: TrainConfig, step: int) -> float:
 def batch_for(dataset: SegDataset, config: TrainConfig, step: int):
     rng = np.random.default_rng([config.seed, step])
     indices = rng.choice(len(dataset), size=min(config.batch_size, len(dataset)), replace=False)
-    return collate([dataset.sample(int(i), rng) for i in indices])
+    size = (config.model.input_height, config.model.input_width)
+    return collate([dataset.sample(int(i), rng, size) for i in indices])
 
 
 def validate(model: Yolact, dataset: SegDataset, limit: int, post: PostprocessConfig = AP_POSTPROCESS) -> dict:
-    """Mask AP over the object categories on the first `limit` images of `dataset`."""
+    """Mask AP over the object categories on the first `limit` images of `dataset`, each whole at
+    its own size (a 640x480 set scores the network as `YolactConfig.at_input` ships it)."""
     model.eval()
     predictions = []
     count = min(limit, len(dataset))
+    anchors = model.anchors_at(dataset.height, dataset.width)
     with torch.no_grad():
         for start in range(0, count, 8):
             images = torch.stack([dataset.sample(i)[0] for i in range(start, min(start + 8, count))])
             outputs = model(images)
-            for offset, instances in enumerate(detect(outputs, model.anchors, images.shape[-2:], post)):
+            for offset, instances in enumerate(detect(outputs, anchors, images.shape[-2:], post)):
                 predictions += detections_to_coco(dataset.images_info[start + offset]["id"], instances)
     model.train()
     infos = dataset.images_info[:count]
