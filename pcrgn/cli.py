@@ -292,6 +292,17 @@ def _camera_size(text: str, option: str = "--camera") -> tuple[int, int]:
     return width, height
 
 
+def _camera_inputs(text: str) -> dict[str, list[tuple[int, int]]]:
+    """CAMERA=WxH[+WxH],... as {camera: [(height, width), ...]}; BadParameter otherwise."""
+    inputs = {}
+    for item in text.split(","):
+        camera, _, sizes = item.partition("=")
+        if camera.strip() not in ("head", "hand") or not sizes:
+            raise bad("--camera-inputs", f"{item!r} is not CAMERA=WxH[+WxH] with CAMERA head or hand")
+        inputs[camera.strip()] = [_camera_size(size, "--camera-inputs")[::-1] for size in sizes.split("+")]
+    return inputs
+
+
 def _scene_seeds(split: str | None, seeds: str | None) -> list[int]:
     """The scene seeds of exactly one of --split or --seeds; BadParameter otherwise."""
     from pcrgn.sim.splits import split_seeds
@@ -397,6 +408,9 @@ def seg_export(
     input_size: str = typer.Option(
         None, help="Ship the network at this input, WxH (e.g. 640x480 for one trained on 320x240 windows)."
     ),
+    camera_inputs: str = typer.Option(
+        None, help="Per camera, one or two network inputs (fine pass, coarse pass): head=640x480+320x240,hand=320x240."
+    ),
 ) -> None:
     """Ship weights: the checked .pt, its ONNX graph, and a manifest with the faster backend."""
     import sys
@@ -408,7 +422,8 @@ def seg_export(
         images, _, _ = collected_views(val)
         size = None if input_size is None else _camera_size(input_size, "--input-size")[::-1]
         sample = images[:: max(len(images) // 20, 1)][:20]
-        result = export(weights, out, sample, "pcrgn " + " ".join(sys.argv[1:]), size)
+        cameras = None if camera_inputs is None else _camera_inputs(camera_inputs)
+        result = export(weights, out, sample, "pcrgn " + " ".join(sys.argv[1:]), size, cameras)
     except (WeightsError, FileNotFoundError, ValueError) as error:
         raise typer.BadParameter(str(error)) from None
     typer.echo(

@@ -19,6 +19,7 @@ from pcrgn.perception.learned.postprocess import (
     box_crop,
     detect,
     merge_mirrored,
+    merge_scales,
     mirrored,
 )
 
@@ -165,6 +166,30 @@ def test_merged_views_average_a_pair_and_halve_a_single_sighting() -> None:
     twice = merge_mirrored(_instances((0, 0.8, (0, 0, 4, 4)), (0, 0.6, (0, 0, 4, 4))), _instances(), config)
     assert twice.scores.tolist() == pytest.approx([0.4])
     assert len(merge_mirrored(_instances(), _instances(), config)) == 0
+
+
+def test_two_scales_give_small_objects_from_the_fine_pass_and_the_rest_from_the_coarse_one() -> None:
+    table = category_id("table") - 1
+
+    def found(boxes, classes, scores) -> Instances:
+        masks = np.zeros((len(boxes), 480, 640), dtype=bool)
+        for k, (x1, y1, x2, y2) in enumerate(boxes):
+            masks[k, y1:y2, x1:x2] = True
+        return Instances(np.array(boxes, float).reshape(-1, 4), np.array(classes), np.array(scores), masks)
+
+    # fine: a small apple (kept), a 200 px wide apple (dropped: large), a table (dropped: furniture)
+    fine = found([(10, 10, 40, 40), (0, 0, 200, 100), (300, 200, 500, 400)], [0, 0, table], [0.6, 0.9, 0.8])
+    # coarse: a small apple (dropped: the fine pass has small objects), a large apple and a table (kept)
+    coarse = found([(12, 12, 38, 38), (0, 0, 210, 100), (290, 190, 510, 410)], [0, 0, table], [0.7, 0.5, 0.95])
+    merged = merge_scales(fine, coarse, PostprocessConfig())
+    assert merged.scores.tolist() == [0.95, 0.6, 0.5]  # best first
+    assert merged.classes.tolist() == [table, 0, 0]
+    assert merged.boxes[1].tolist() == [10, 10, 40, 40] and merged.boxes[2].tolist() == [0, 0, 210, 100]
+    assert np.array_equal(merged.masks[0], coarse.masks[2])
+    # a box of 127 px is small at 640 px (128 is LARGE's 0.2), one of 128 is not
+    edge = found([(0, 0, 127, 10), (0, 0, 128, 10)], [0, 0], [0.5, 0.4])
+    assert merge_scales(edge, found([], [], []), PostprocessConfig()).scores.tolist() == [0.5]
+    assert len(merge_scales(fine, coarse, PostprocessConfig(max_detections=2))) == 2
 
 
 def test_box_crop_tests_pixel_centres() -> None:

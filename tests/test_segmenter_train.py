@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from pcrgn.cli import app
 from pcrgn.perception.learned.collect import CollectConfig, collect, scene_views
 from pcrgn.perception.learned.model import YolactConfig
+from pcrgn.perception.learned.postprocess import merge_scales
 from pcrgn.perception.learned.report import export
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
 from pcrgn.perception.learned.train import Run, TrainConfig, train
@@ -156,17 +157,38 @@ def test_a_network_trained_on_windows_of_full_frames_ships_at_full_resolution(
     train(full, full, tmp_path / "run", tiny(2), init=trained_weights)  # 320x240 windows, val on 640x480 frames
     assert "val step 2" in (tmp_path / "run" / "log.txt").read_text()
     frames = [view.image for view in scene_views(0, views=2, scale=1)]
-    export(tmp_path / "run" / "best.pt", tmp_path / "shipped", frames, "full", input_size=(480, 640))
+    export(tmp_path / "run" / "best.pt", tmp_path / "shipped", frames, "full", (480, 640), {"hand": [(240, 320)]})
     shipped = LearnedSegmenter(tmp_path / "shipped" / "segmenter.pt", backend="torch")
     assert shipped.input_size == (480, 640) and shipped.info["trained_input"] == [240, 320]
+    assert shipped.inputs == {"hand": ((240, 320),)} and shipped.inputs_for("head") == ((480, 640),)
     trained, _ = load_weights(tmp_path / "run" / "best.pt")
     assert torch.equal(shipped.model.anchors, trained.anchors_at(480, 640))
     with torch.no_grad():  # the same network: the frame's outputs as the trained weights give them
         expected = trained(torch.from_numpy(frames[0]).permute(2, 0, 1)[None].float() / 255.0)
     for name, value in shipped.outputs(frames[0]).items():
         assert torch.allclose(value, expected[name], atol=1e-5), name
+    # a hand frame runs at 320x240: what the trained weights make of the frame at their own input
+    at_trained = LearnedSegmenter(tmp_path / "run" / "best.pt", backend="torch").instances(frames[0])
+    as_hand = shipped.instances(frames[0], "hand")
+    assert np.array_equal(as_hand.classes, at_trained.classes) and np.allclose(as_hand.scores, at_trained.scores)
     onnx = LearnedSegmenter(tmp_path / "shipped" / "segmenter.pt", backend="onnxruntime")
-    assert np.array_equal(onnx.instances(frames[0]).classes, shipped.instances(frames[0]).classes)
+    for camera in ("head", "hand"):  # one ONNX graph, free image size
+        found, expected_found = onnx.instances(frames[0], camera), shipped.instances(frames[0], camera)
+        assert np.array_equal(found.classes, expected_found.classes)
+        assert np.allclose(found.scores, expected_found.scores, atol=1e-4)
+    # two passes for head frames: small objects from the 640x480 one, the rest from the 320x240 one
+    two = LearnedSegmenter(
+        tmp_path / "shipped" / "segmenter.pt", backend="torch", inputs={"head": [(480, 640), (240, 320)]}
+    )
+    expected_merge = merge_scales(shipped.instances(frames[0]), as_hand, two.postprocess)
+    merged = two.instances(frames[0], "head")
+    assert np.array_equal(merged.classes, expected_merge.classes) and np.array_equal(merged.masks, expected_merge.masks)
+    fixed = tmp_path / "fixed"  # a graph traced at one size cannot serve the hand camera's
+    fixed.mkdir()
+    (fixed / "segmenter.pt").write_bytes((tmp_path / "shipped" / "segmenter.pt").read_bytes())
+    torch.onnx.export(shipped.model, (torch.zeros(1, 3, 480, 640),), str(fixed / "segmenter.onnx"), dynamo=False)
+    with pytest.raises(WeightsError, match="takes 640x480 images only"):
+        LearnedSegmenter(fixed / "segmenter.pt", backend="onnxruntime")
     weights = ["--weights", str(tmp_path / "shipped" / "segmenter.pt")]
     result = CliRunner().invoke(app, ["seg", "eval", "--data", str(full), *weights, "--out", str(tmp_path / "r.json")])
     assert result.exit_code == 0, result.output

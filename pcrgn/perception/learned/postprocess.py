@@ -9,6 +9,11 @@ import numpy as np
 import torch
 
 from pcrgn.perception.learned.boxes import decode, fast_nms
+from pcrgn.perception.learned.categories import OBJECT_IDS
+
+LARGE = 0.2
+"""A detection whose box's longer side spans this fraction of the frame's width or more (128 px of
+640) is taken from a two-pass camera's coarse pass (`merge_scales`)."""
 
 
 @dataclass(frozen=True)
@@ -184,6 +189,27 @@ def merge_mirrored(direct: Instances, mirror: Instances, config: PostprocessConf
     best = best[merged[best] >= config.score_threshold][: config.max_detections]
     index = kept[best]
     return Instances(boxes[index].reshape(-1, 4), classes[index], merged[best], masks[index])
+
+
+def merge_scales(fine: Instances, coarse: Instances, config: PostprocessConfig) -> Instances:
+    """One frame's detections from a full-resolution pass (`fine`) and a half-resolution one
+    (`coarse`), masks at the frame's size. Small objects are taken from the fine pass, where they
+    cover four times the pixels; furniture and objects whose box's longer side is `LARGE` of the
+    frame's width or more from the coarse pass, whose input shows them at the sizes the network
+    learnt them whole. Best score first, at most `config.max_detections`."""
+    width = fine.masks.shape[2] if fine.masks.ndim == 3 else coarse.masks.shape[2]
+
+    def small_object(found: Instances) -> np.ndarray:
+        side = np.maximum(found.boxes[:, 2] - found.boxes[:, 0], found.boxes[:, 3] - found.boxes[:, 1])
+        return (found.classes < len(OBJECT_IDS)) & (side < LARGE * width)
+
+    keep_fine, keep_coarse = small_object(fine), ~small_object(coarse)
+    boxes = np.concatenate([fine.boxes[keep_fine], coarse.boxes[keep_coarse]]).reshape(-1, 4)
+    classes = np.concatenate([fine.classes[keep_fine], coarse.classes[keep_coarse]])
+    scores = np.concatenate([fine.scores[keep_fine], coarse.scores[keep_coarse]])
+    masks = np.concatenate([fine.masks[keep_fine], coarse.masks[keep_coarse]])
+    order = np.argsort(-scores, kind="stable")[: config.max_detections]
+    return Instances(boxes[order], classes[order], scores[order], masks[order])
 
 
 def _empty(size) -> Instances:

@@ -52,7 +52,7 @@ def score_views(segmenter: LearnedSegmenter, images, entries, annotations) -> di
     """COCO mask AP over the object categories (and per category), the network run at its own input."""
     predictions = []
     for image, entry in zip(images, entries):
-        predictions += detections_to_coco(entry["id"], segmenter.instances(image))
+        predictions += detections_to_coco(entry["id"], segmenter.instances(image, entry["camera"]))
     return mask_ap(entries, annotations, predictions)
 
 
@@ -63,15 +63,15 @@ def agent_frames(images) -> list[np.ndarray]:
     return [np.repeat(np.repeat(i, factor, axis=0), factor, axis=1) for i in images]
 
 
-def frame_latency(segmenter: LearnedSegmenter, images, repeats: int = 1) -> float:
-    """Median ms of `detect` on frames at the agent's resolution (the images upsampled to it)."""
+def frame_latency(segmenter: LearnedSegmenter, images, repeats: int = 1, camera: str = "head") -> float:
+    """Median ms of `detect` on `camera` frames at the agent's resolution (the images upsampled to it)."""
     frames = agent_frames(images)
-    segmenter.instances(frames[0])  # warm-up
+    segmenter.instances(frames[0], camera)  # warm-up
     times = []
     for _ in range(repeats):
         for frame in frames:
             started = time.perf_counter()
-            segmenter.instances(frame)
+            segmenter.instances(frame, camera)
             times.append(time.perf_counter() - started)
     return 1000 * statistics.median(times)
 
@@ -104,11 +104,20 @@ def backends_agree(a: LearnedSegmenter, b: LearnedSegmenter, images, tolerance: 
     return same and worst <= tolerance, worst
 
 
-def export(weights: Path, out: Path, images, command: str, input_size: tuple[int, int] | None = None) -> dict:
+def export(
+    weights: Path,
+    out: Path,
+    images,
+    command: str,
+    input_size: tuple[int, int] | None = None,
+    camera_inputs: dict[str, list[tuple[int, int]]] | None = None,
+) -> dict:
     """Copy `weights` to `out`/segmenter.pt with its ONNX graph; time torch against ONNX Runtime on
     `images` in one run and record the faster backend (ONNX Runtime only if the outputs agree).
     `input_size` (height, width): ship the network at that input, anchors unchanged in pixels
-    (`YolactConfig.at_input`); by default at the input it was trained at."""
+    (`YolactConfig.at_input`); by default at the input it was trained at. `camera_inputs`: the
+    inputs of some cameras, one or two passes each (`LearnedSegmenter(inputs=)`), recorded with
+    the weights."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     model, info = load_weights(weights)
@@ -117,6 +126,9 @@ def export(weights: Path, out: Path, images, command: str, input_size: tuple[int
         model = Yolact(trained.config.at_input(*input_size)).eval()
         model.load_state_dict(trained.state_dict())
         info = {**info, "trained_input": [trained.config.input_height, trained.config.input_width]}
+    info = {k: v for k, v in info.items() if k != "inputs"}
+    if camera_inputs:
+        info["inputs"] = {camera: [list(size) for size in sizes] for camera, sizes in camera_inputs.items()}
     target = out / SHIPPED.name
     for shipped in (target, target.with_suffix(".onnx")):  # the old manifests describe the old files
         manifest_path(shipped).unlink(missing_ok=True)
@@ -154,7 +166,7 @@ def save_predictions(path: Path, segmenter: LearnedSegmenter, images, entries, a
             (SEG_CATEGORIES[a["category_id"] - 1], decode_mask(a["segmentation"]), 1.0)
             for a in by_image.get(entries[i]["id"], [])
         ]
-        found = segmenter.instances(images[i])
+        found = segmenter.instances(images[i], entries[i]["camera"])
         predicted = [(SEG_CATEGORIES[c], m, s) for c, m, s in zip(found.classes, found.masks, found.scores)]
         for ax, (title, items) in zip(axes[row], (("ground truth", truth), ("predicted", predicted))):
             ax.imshow(_overlay(images[i], [m for _, m, _ in items]))
@@ -191,6 +203,9 @@ def evaluate_segmenter(
     if segmenter.weights.with_suffix(".onnx").is_file():
         onnx = LearnedSegmenter(weights, backend="onnxruntime", flip=flip)
         latency["onnxruntime_ms"] = round(frame_latency(onnx, sample), 1)
+    if "hand" in segmenter.inputs:  # hand frames run the network at their own inputs
+        chosen = LearnedSegmenter(weights, backend=backend, flip=flip)
+        latency[f"hand_{chosen.backend}_ms"] = round(frame_latency(chosen, sample, camera="hand"), 1)
     if render_seed is not None:
         latency["render_ms"] = round(render_latency(render_seed), 1)
     return {

@@ -2,9 +2,11 @@
 
 A frame at the agent's resolution is block-averaged down to the network's input, the network
 runs, and the masks are assembled at the frame's own resolution (the prototypes are upsampled,
-not the binary masks, so edges stay smooth). With `flip`, the network also runs on the mirrored
-frame and the two views' detections are merged (`postprocess.merge_mirrored`): test-time
-augmentation, twice the network time for a higher mask AP.
+not the binary masks, so edges stay smooth). The weights can name the inputs per camera, one or
+two passes: a full-resolution pass and a half-resolution one, each detection taken from the pass
+that sees it best (`postprocess.merge_scales`). With
+`flip`, the network also runs on the mirrored frame and the two views' detections are merged
+(`postprocess.merge_mirrored`): test-time augmentation, twice the network time for a higher mask AP.
 """
 
 from __future__ import annotations
@@ -20,7 +22,14 @@ from pcrgn.geometry.frame import Frame
 from pcrgn.perception.learned.categories import SEG_CATEGORIES
 from pcrgn.perception.learned.image import downsample_rgb
 from pcrgn.perception.learned.model import Yolact
-from pcrgn.perception.learned.postprocess import Instances, PostprocessConfig, detect, merge_mirrored, mirrored
+from pcrgn.perception.learned.postprocess import (
+    Instances,
+    PostprocessConfig,
+    detect,
+    merge_mirrored,
+    merge_scales,
+    mirrored,
+)
 from pcrgn.perception.learned.weights import SHIPPED, WeightsError, check_manifest, load_weights
 from pcrgn.perception.segmenter import Detection, Segmenter
 
@@ -29,13 +38,24 @@ OUTPUTS = ("classes", "boxes", "coefficients", "prototypes")
 
 
 def export_onnx(model: Yolact, path: Path) -> Path:
-    """Write the network's raw outputs as an ONNX graph at its fixed input size."""
+    """Write the network's raw outputs as an ONNX graph, traced at its configured input; the image
+    height and width stay free (the network is fully convolutional), so one graph serves every
+    camera's input size."""
     c = model.config
     model.eval()
     dummy = torch.zeros(1, 3, c.input_height, c.input_width)
     path = Path(path)
+    free = {"images": {2: "height", 3: "width"}, "prototypes": {2: "proto_height", 3: "proto_width"}}
+    free.update({name: {1: "anchors"} for name in ("classes", "boxes", "coefficients")})
     torch.onnx.export(
-        model, (dummy,), str(path), input_names=["images"], output_names=list(OUTPUTS), dynamo=False, opset_version=17
+        model,
+        (dummy,),
+        str(path),
+        input_names=["images"],
+        output_names=list(OUTPUTS),
+        dynamic_axes=free,
+        dynamo=False,
+        opset_version=17,
     )
     return path
 
@@ -62,6 +82,10 @@ class _OnnxBackend:
             self.session = onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
         except Exception as error:
             raise WeightsError(f"ONNX graph {path} cannot be loaded ({type(error).__name__}: {error})") from None
+        self.fixed_size = tuple(self.session.get_inputs()[0].shape[2:])
+        """(height, width) of a graph traced without free image sizes; () when they are free."""
+        if not all(isinstance(side, int) for side in self.fixed_size):
+            self.fixed_size = ()
 
     def __call__(self, images: np.ndarray) -> dict[str, torch.Tensor]:
         outputs = self.session.run(list(OUTPUTS), {"images": images})
@@ -81,11 +105,15 @@ class LearnedSegmenter(Segmenter):
         postprocess: PostprocessConfig = PostprocessConfig(),
         threads: int = 1,
         flip: bool = False,
+        inputs: dict[str, tuple[int, int]] | None = None,
     ):
         """`weights`: a weights file (default: the shipped one). `backend`: torch, onnxruntime, or
         auto (ONNX Runtime when an ONNX graph sits beside the weights, as for the shipped ones).
         `threads`: CPU threads for inference (1 leaves the other core to the simulator). `flip`:
-        merge the detections of the frame and of its mirror image."""
+        merge the detections of the frame and of its mirror image. `inputs`: for a camera, the
+        network's inputs (height, width), one or two (a fine pass, then a coarse one); by default
+        the weights' own (`pcrgn seg export --camera-inputs`), and the configured input for any
+        camera not named."""
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
         self.weights = Path(weights) if weights is not None else SHIPPED
@@ -101,24 +129,42 @@ class LearnedSegmenter(Segmenter):
             raise WeightsError(f"no ONNX graph beside {self.weights}: run `pcrgn seg export` first")
         self.backend = backend
         self._run = _OnnxBackend(onnx_path, threads) if backend == "onnxruntime" else _TorchBackend(self.model, threads)
+        named = inputs if inputs is not None else self.info.get("inputs", {})
+        self.inputs = {camera: tuple((int(h), int(w)) for h, w in sizes) for camera, sizes in named.items()}
+        """The network's inputs per camera, where they are not the configured one."""
+        if any(not 1 <= len(sizes) <= 2 for sizes in self.inputs.values()):
+            raise ValueError(f"a camera takes one or two network inputs, got {self.inputs}")
+        fixed = getattr(self._run, "fixed_size", ())
+        if fixed and any(size != fixed for sizes in self.inputs.values() for size in sizes):
+            raise WeightsError(
+                f"ONNX graph {onnx_path} takes {fixed[1]}x{fixed[0]} images only, and these weights name other "
+                "inputs for some cameras: export it again with `pcrgn seg export`"
+            )
+        self._anchors = {self.input_size: self.model.anchors}
         self.seconds: list[float] = []
         """Wall time of each `detect` or `candidates` call (network and post-processing)."""
-        self._last: tuple[np.ndarray, list[dict[str, torch.Tensor]]] | None = None
-        """The last frame's image and the network's outputs for it (and for its mirror image, with
-        `flip`): `detect` and `candidates` on one frame run the network once a view."""
+        self._last: tuple[np.ndarray, list[tuple[tuple[int, int], list[dict[str, torch.Tensor]]]]] | None = None
+        """The last frame's image and, per pass, the network's input size and outputs for it (and for
+        its mirror image, with `flip`): `detect` and `candidates` on one frame run the network once
+        a view."""
 
     @property
     def input_size(self) -> tuple[int, int]:
+        """The configured input (height, width): the head camera's and any camera's not named."""
         return self.model.config.input_height, self.model.config.input_width
 
-    def outputs(self, rgb: np.ndarray) -> dict[str, torch.Tensor]:
-        """The network's raw outputs for an (H, W, 3) uint8 image whose size is a whole multiple of
-        its input (block-averaged down to it)."""
-        return self._run(self._network_input(rgb))
+    def inputs_for(self, camera: str) -> tuple[tuple[int, int], ...]:
+        """The network's inputs (height, width) for `camera`'s frames, the fine pass first."""
+        return self.inputs.get(camera, (self.input_size,))
 
-    def _network_input(self, rgb: np.ndarray) -> np.ndarray:
-        """(1, 3, h, w) float32 in [0, 1]: the image block-averaged down to the network's input."""
-        h, w = self.input_size
+    def outputs(self, rgb: np.ndarray, camera: str = "head") -> dict[str, torch.Tensor]:
+        """The network's raw outputs for an (H, W, 3) uint8 image from `camera` whose size is a whole
+        multiple of that camera's (first) input (block-averaged down to it)."""
+        return self._run(self._network_input(rgb, self.inputs_for(camera)[0]))
+
+    def _network_input(self, rgb: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+        """(1, 3, h, w) float32 in [0, 1]: the image block-averaged down to the input `size`."""
+        h, w = size
         factor = rgb.shape[1] // w
         if factor < 1 or rgb.shape[0] != h * factor or rgb.shape[1] != w * factor:
             raise ValueError(
@@ -127,18 +173,30 @@ class LearnedSegmenter(Segmenter):
         small = downsample_rgb(rgb, factor)
         return np.ascontiguousarray(small.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
 
-    def instances(self, rgb: np.ndarray) -> Instances:
+    def instances(self, rgb: np.ndarray, camera: str = "head") -> Instances:
         """Detections in an image as `outputs` takes it; masks and boxes at the image's own resolution."""
-        return self._instances(self._outputs(rgb), rgb.shape[:2], self.postprocess)
+        return self._instances(self._outputs(rgb, camera), rgb.shape[:2], self.postprocess)
 
-    def _outputs(self, rgb: np.ndarray) -> list[dict[str, torch.Tensor]]:
-        """The network's outputs for the image, and with `flip` for its mirror image."""
-        image = self._network_input(rgb)
-        views = [image, np.ascontiguousarray(image[..., ::-1])] if self.flip else [image]  # block means commute
-        return [self._run(view) for view in views]
+    def _outputs(self, rgb: np.ndarray, camera: str) -> list[tuple[tuple[int, int], list[dict[str, torch.Tensor]]]]:
+        """Per pass of the camera: the input size and the network's outputs for the image, and with
+        `flip` for its mirror image."""
+        passes = []
+        for size in self.inputs_for(camera):
+            image = self._network_input(rgb, size)
+            views = [image, np.ascontiguousarray(image[..., ::-1])] if self.flip else [image]  # block means commute
+            passes.append((size, [self._run(view) for view in views]))
+        return passes
 
-    def _instances(self, outputs: list[dict[str, torch.Tensor]], size, config: PostprocessConfig) -> Instances:
-        anchors = self.model.anchors
+    def _instances(
+        self, passes: list[tuple[tuple[int, int], list[dict]]], size, config: PostprocessConfig
+    ) -> Instances:
+        found = [self._pass_instances(network_size, outputs, size, config) for network_size, outputs in passes]
+        return found[0] if len(found) == 1 else merge_scales(found[0], found[1], config)
+
+    def _pass_instances(self, network_size, outputs: list[dict], size, config: PostprocessConfig) -> Instances:
+        if network_size not in self._anchors:
+            self._anchors[network_size] = self.model.anchors_at(*network_size)
+        anchors = self._anchors[network_size]
         if not self.flip:
             return detect(outputs[0], anchors, size, config)[0]
         # Each view down to half the threshold: a weaker partner would add under a quarter of it.
@@ -156,7 +214,7 @@ class LearnedSegmenter(Segmenter):
     def _detections(self, frame: Frame, postprocess: PostprocessConfig) -> list[Detection]:
         started = time.perf_counter()
         if self._last is None or self._last[0] is not frame.rgb:
-            self._last = (frame.rgb, self._outputs(frame.rgb))
+            self._last = (frame.rgb, self._outputs(frame.rgb, frame.camera))
         found = self._instances(self._last[1], frame.rgb.shape[:2], postprocess)
         self.seconds.append(time.perf_counter() - started)
         return [
