@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 from pcrgn.bench import results
 from pcrgn.cli import app
 from pcrgn.runner import evaluate as evaluate_module
+from pcrgn.runner.run import shipped_weights
 
 
 def test_scene_show_writes_the_map_and_both_camera_views(tmp_path) -> None:
@@ -80,6 +81,7 @@ def no_episodes(monkeypatch):
 
 EVAL = ["eval", "--agent", "oracle", "--clock", "sim", "--seeds", "0"]
 HEADER = {"agent": "oracle", "track": "easy", "rules": "mrgnc", "clock": "sim", "segmentation": True}
+HEADER["weights"] = shipped_weights()
 
 
 @pytest.mark.parametrize("workers", ["0", "-2"])
@@ -105,6 +107,17 @@ def test_eval_refuses_to_resume_another_runs_file(no_episodes, tmp_path) -> None
     results.save(out, HEADER | {"agent": "baseline"}, [])
     line = _fails([*EVAL, "--out", str(out)])
     assert "holds a different run (agent 'baseline' (this run: 'oracle'))" in line
+
+
+def test_eval_refuses_to_finish_a_run_made_with_other_weights(no_episodes, tmp_path) -> None:
+    out = tmp_path / "r.json"
+    other = {"segmenter": "0123456789abcdef", "grasp_detector": HEADER["weights"]["grasp_detector"]}
+    results.save(out, HEADER | {"weights": other}, [])
+    line = _fails([*EVAL, "--out", str(out)])
+    assert "holds a different run (weights" in line and "0123456789abcdef" in line
+    before_weights = {k: v for k, v in HEADER.items() if k != "weights"}  # a file from before they were recorded
+    results.save(out, before_weights, [])
+    assert "holds a different run (weights None" in _fails([*EVAL, "--out", str(out)])
 
 
 @pytest.mark.parametrize("text", ["[1, 2]", '{"episodes": []}', "not json"])

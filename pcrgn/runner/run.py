@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 import traceback
 from collections.abc import Callable
@@ -28,6 +29,7 @@ from pcrgn.grasp.registry import check_detector
 from pcrgn.perception.registry import check_segmenter
 from pcrgn.sim.house.generate import validate_seed
 from pcrgn.sim.world import World
+from pcrgn.weights import manifest_path
 
 
 @dataclass(frozen=True)
@@ -63,13 +65,32 @@ class EvalConfig:
         return SEGMENTATION_BY_TRACK[self.track] if self.segmentation is None else self.segmentation
 
     def header(self) -> dict:
-        return {
-            "agent": self.agent,
-            "track": self.track,
-            "rules": self.rules,
-            "clock": self.clock,
-            "segmentation": self.segmentation_allowed,
-        } | {k: v for k, v in (("segmenter", self.segmenter), ("detector", self.detector)) if v is not None}
+        """What a results file's episodes were run with: a rerun resumes a file only if it matches,
+        the shipped weights included (new weights would otherwise finish an old run)."""
+        return (
+            {
+                "agent": self.agent,
+                "track": self.track,
+                "rules": self.rules,
+                "clock": self.clock,
+                "segmentation": self.segmentation_allowed,
+            }
+            | {k: v for k, v in (("segmenter", self.segmenter), ("detector", self.detector)) if v is not None}
+            | {"weights": shipped_weights()}
+        )
+
+
+def shipped_weights() -> dict[str, str | None]:
+    """The SHA-256 (first 16 hex digits, from the manifests) of the shipped segmenter and grasp
+    detector weights; None for a file without a manifest."""
+    from pcrgn.grasp.learned.weights import SHIPPED as GRASP
+    from pcrgn.perception.learned.weights import SHIPPED as SEGMENTER
+
+    found = {}
+    for name, path in (("segmenter", SEGMENTER), ("grasp_detector", GRASP)):
+        manifest = manifest_path(path)
+        found[name] = json.loads(manifest.read_text())["sha256"][:16] if manifest.is_file() else None
+    return found
 
 
 def run_episode(
