@@ -214,6 +214,11 @@ def test_resampling_between_frame_and_network() -> None:
     rgb[0, 0] = [50, 60, 70]
     small = downsample_rgb(rgb, 2)
     assert small[0, 0].tolist() == [20, 30, 40]  # (50 + 3 * 10) / 4, ...
+    ties = np.array([[[1], [1]], [[2], [2]]], dtype=np.uint8)  # 6 / 4 = 1.5 and 10 / 4 = 2.5: to even
+    assert downsample_rgb(ties, 2).item() == 2 and downsample_rgb(ties + 1, 2).item() == 2
+    frame = np.random.default_rng(0).integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    as_floats = np.rint(frame.reshape(24, 2, 32, 2, 3).astype(np.float32).mean(axis=(1, 3)))
+    assert np.array_equal(downsample_rgb(frame, 2), as_floats.astype(np.uint8))  # the integer path
     labels = np.arange(16).reshape(4, 4)
     assert downsample_labels(labels, 2).tolist() == [[5, 7], [13, 15]]
     with pytest.raises(ValueError, match="divide"):

@@ -17,6 +17,11 @@ def downsample_rgb(rgb: np.ndarray, factor: int) -> np.ndarray:
     h, w, c = rgb.shape
     if h % factor or w % factor:
         raise ValueError(f"image {w}x{h} does not divide by the downsampling factor {factor}")
+    if factor == 2:  # the runtime's case, in integers: the same values, a tenth of the time
+        total = rgb[0::2, 0::2].astype(np.uint16) + rgb[0::2, 1::2] + rgb[1::2, 0::2] + rgb[1::2, 1::2]
+        quotient, remainder = total >> 2, total & 3
+        # rint of total / 4: up from a remainder of 3, and from 2 (a tie) to the even neighbour
+        return (quotient + (remainder == 3) + ((remainder == 2) & (quotient & 1).astype(bool))).astype(np.uint8)
     blocks = rgb.reshape(h // factor, factor, w // factor, factor, c).astype(np.float32)
     return np.rint(blocks.mean(axis=(1, 3))).astype(np.uint8)
 
