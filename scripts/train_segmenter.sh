@@ -16,4 +16,12 @@ pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "${run}_con
   --lr 1e-3 --seed 1 --init "$run/best.pt" --threads "${THREADS:-1}"
 pcrgn seg train --data "$data/seg_train" --val "$data/seg_val" --out "${run}_cont2" --steps 7000 --batch-size 8 \
   --lr 1e-3 --seed 2 --init "${run}_cont/best.pt" --threads "${THREADS:-1}"
-pcrgn seg export --weights "${run}_cont2/best.pt" --val "$data/seg_val"
+# A fourth schedule from the third's best on 640x480 frames (320x240 windows at full resolution
+# and whole frames downsampled), shipped at 640x480: head frames in two passes (640x480 for
+# small objects, 320x240 for furniture and large objects), hand frames at 320x240.
+pcrgn seg collect --split train --scale 1 --out "$data/seg_train_full" --workers "${WORKERS:-1}"
+pcrgn seg collect --split val --scale 1 --out "$data/seg_val_full" --workers "${WORKERS:-1}"
+pcrgn seg train --data "$data/seg_train_full" --val "$data/seg_val_full" --out "${run}_full" --steps 4000 \
+  --batch-size 8 --lr 1e-3 --seed 4 --eval-every 1000 --init "${run}_cont2/best.pt" --threads "${THREADS:-1}"
+pcrgn seg export --weights "${run}_full/best.pt" --val "$data/seg_val_full" --input-size 640x480 \
+  --camera-inputs head=640x480+320x240,hand=320x240

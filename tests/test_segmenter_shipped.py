@@ -21,12 +21,13 @@ from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.world import World
 
 GOLDEN_SCENE, GOLDEN_VIEWS = 64, tuple(range(0, 50, 5))
-"""Ten views of the first val scene, as the benchmark renders them (no randomisation)."""
-MEAN_IOU_BAR = 0.68
+"""Ten views of the first val scene at 640x480, as the benchmark renders them (no randomisation)."""
+MEAN_IOU_BAR = 0.80
 """Mean, over the object instances of those views, of the best same-category mask IoU (a missed
-instance counts 0). Measured for the shipped weights (third schedule): 0.73 over 24 instances
-(20 found, at IoU 0.74-0.97; 4 missed), and 0.73 with the mirror image too (`flip`); the second
-schedule's weights measured 0.58 (16 found), the first's 0.50 (14 found)."""
+instance counts 0). Measured for the shipped weights (fine-tuned on 640x480 frames, head frames
+in two passes, hand frames at 320x240): 0.845 over 24 instances (22 found, at IoU 0.79-0.98),
+0.849 with the mirror image too (`flip`); the third schedule's 320x240 weights measured 0.73 (20
+found), the second's 0.58, the first's 0.50."""
 
 
 def test_the_shipped_files_match_their_manifests() -> None:
@@ -46,7 +47,7 @@ def full_world() -> World:
 
 @pytest.fixture(scope="module")
 def golden_views(full_world):
-    return list(iter_scene_views(GOLDEN_SCENE, 50, randomize=False, world=full_world, indices=GOLDEN_VIEWS))
+    return list(iter_scene_views(GOLDEN_SCENE, 50, randomize=False, world=full_world, indices=GOLDEN_VIEWS, scale=1))
 
 
 @pytest.mark.parametrize("flip", [False, True])
@@ -54,7 +55,7 @@ def test_golden_frames_are_segmented_as_measured(golden_views, flip: bool) -> No
     segmenter = LearnedSegmenter(flip=flip)
     ious = []
     for view in golden_views:
-        found = segmenter.instances(view.image)
+        found = segmenter.instances(view.image, view.entry["camera"])
         for a in view.annotations:
             if a["category_id"] not in OBJECT_IDS or a["iscrowd"]:
                 continue
@@ -69,7 +70,7 @@ def test_golden_frames_are_segmented_as_measured(golden_views, flip: bool) -> No
 
 def test_detections_at_the_agents_resolution(golden_views) -> None:
     segmenter = shared_segmenter("learned")
-    rgb = np.repeat(np.repeat(golden_views[0].image, 2, axis=0), 2, axis=1)
+    rgb = golden_views[0].image
     frame = Frame("head", rgb, np.ones(rgb.shape[:2], np.float32), Intrinsics.default(640, 480), np.eye(4), 0.0)
     detections = segmenter.detect(frame)
     assert detections and all(d.mask.shape == (480, 640) and d.category in SEG_CATEGORIES for d in detections)
@@ -81,17 +82,17 @@ def test_detections_at_the_agents_resolution(golden_views) -> None:
 
 @pytest.mark.parametrize("flip", [False, True])
 def test_one_frame_runs_the_network_once(golden_views, monkeypatch, flip: bool) -> None:
-    """`detect` then `candidates` on one frame reuse the network's outputs (one run a view, two
-    with `flip`); a new frame runs it again."""
+    """`detect` then `candidates` on one frame reuse the network's outputs (one run a pass and a
+    view: the head camera's two passes, twice with `flip`); a new frame runs it again."""
     segmenter = LearnedSegmenter(flip=flip)
-    views = 2 if flip else 1
+    views = len(segmenter.inputs_for("head")) * (2 if flip else 1)
     calls = []
     network = segmenter._run
     monkeypatch.setattr(segmenter, "_run", lambda images: calls.append(1) or network(images))
     frames = [
         Frame(
             "head",
-            np.repeat(np.repeat(v.image, 2, axis=0), 2, axis=1),
+            v.image,
             np.ones((480, 640), np.float32),
             Intrinsics.default(640, 480),
             np.eye(4),
@@ -110,8 +111,9 @@ def test_flip_treats_a_frame_and_its_mirror_image_alike(golden_views) -> None:
     """The merge is symmetric: the mirror image's merged detections, mirrored back, are the frame's."""
     segmenter = LearnedSegmenter(flip=True)
     for view in golden_views[:3]:
-        found = segmenter.instances(view.image)
-        from_mirror = mirrored(segmenter.instances(np.ascontiguousarray(view.image[:, ::-1])))
+        camera = view.entry["camera"]
+        found = segmenter.instances(view.image, camera)
+        from_mirror = mirrored(segmenter.instances(np.ascontiguousarray(view.image[:, ::-1]), camera))
         assert len(found) > 0
         pairs = sorted(zip(found.classes.tolist(), np.round(found.scores, 5).tolist()))
         assert pairs == sorted(zip(from_mirror.classes.tolist(), np.round(from_mirror.scores, 5).tolist()))
@@ -119,8 +121,8 @@ def test_flip_treats_a_frame_and_its_mirror_image_alike(golden_views) -> None:
 
 SEARCH_SCENE = 65
 """A val scene whose target (a mug) the shipped weights find on the normal track, and the close
-look confirms (the val split's normal track, three episodes a house: 43 of 48 finished, no
-search failure)."""
+look confirms (the val split's normal track with them, three episodes a house: 45 of 48
+finished)."""
 
 
 def test_pcrgn_finds_the_target_on_the_normal_track_without_ground_truth(full_world) -> None:
