@@ -197,7 +197,7 @@ def merge_scales(fine: Instances, coarse: Instances, config: PostprocessConfig) 
     cover four times the pixels; furniture and objects whose box's longer side is `LARGE` of the
     frame's width or more from the coarse pass, whose input shows them at the sizes the network
     learnt them whole. Best score first, at most `config.max_detections`."""
-    width = fine.masks.shape[2] if fine.masks.ndim == 3 else coarse.masks.shape[2]
+    width = fine.masks.shape[2]
 
     def small_object(found: Instances) -> np.ndarray:
         side = np.maximum(found.boxes[:, 2] - found.boxes[:, 0], found.boxes[:, 3] - found.boxes[:, 1])

@@ -4,9 +4,9 @@ A frame at the agent's resolution is block-averaged down to the network's input,
 runs, and the masks are assembled at the frame's own resolution (the prototypes are upsampled,
 not the binary masks, so edges stay smooth). The weights can name the inputs per camera, one or
 two passes: a full-resolution pass and a half-resolution one, each detection taken from the pass
-that sees it best (`postprocess.merge_scales`). With
-`flip`, the network also runs on the mirrored frame and the two views' detections are merged
-(`postprocess.merge_mirrored`): test-time augmentation, twice the network time for a higher mask AP.
+that sees it best (`postprocess.merge_scales`). With `flip`, the network also runs on the
+mirrored frame and the two views' detections are merged (`postprocess.merge_mirrored`):
+test-time augmentation, twice the network time for a higher mask AP.
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ class LearnedSegmenter(Segmenter):
         postprocess: PostprocessConfig = PostprocessConfig(),
         threads: int = 1,
         flip: bool = False,
-        inputs: dict[str, tuple[int, int]] | None = None,
+        inputs: dict[str, list[tuple[int, int]]] | None = None,
     ):
         """`weights`: a weights file (default: the shipped one). `backend`: torch, onnxruntime, or
         auto (ONNX Runtime when an ONNX graph sits beside the weights, as for the shipped ones).
