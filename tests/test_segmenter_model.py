@@ -221,6 +221,8 @@ def test_resampling_between_frame_and_network() -> None:
     assert np.array_equal(downsample_rgb(frame, 2), as_floats.astype(np.uint8))  # the integer path
     labels = np.arange(16).reshape(4, 4)
     assert downsample_labels(labels, 2).tolist() == [[5, 7], [13, 15]]
+    stack = np.stack([labels, labels + 100])  # instance masks: each reduced as a label image
+    assert downsample_labels(stack, 2).tolist() == [[[5, 7], [13, 15]], [[105, 107], [113, 115]]]
     with pytest.raises(ValueError, match="divide"):
         downsample_rgb(np.zeros((5, 4, 3), dtype=np.uint8), 2)
 

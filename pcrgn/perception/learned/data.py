@@ -18,7 +18,7 @@ from PIL import Image
 from pycocotools import mask as mask_utils
 
 from pcrgn.perception.learned.categories import MIN_AREA, OBJECT_IDS, SEG_CATEGORIES
-from pcrgn.perception.learned.image import downsample_rgb
+from pcrgn.perception.learned.image import downsample_labels, downsample_rgb
 from pcrgn.perception.learned.loss import Target
 
 WHOLE_FRAME = 0.5
@@ -82,8 +82,7 @@ def reduce_to_input(
     if factor < 1 or (height, width) != (h * factor, w * factor):
         raise ValueError(f"images {width}x{height} are not a whole multiple of the network's input {w}x{h}")
     if rng.random() < WHOLE_FRAME:
-        offset = factor // 2  # masks as `image.downsample_labels` reduces a label image
-        return downsample_rgb(rgb, factor), masks[:, offset::factor, offset::factor]
+        return downsample_rgb(rgb, factor), downsample_labels(masks, factor)
     objects = [a for a in anns if a["category_id"] in OBJECT_IDS and not a["iscrowd"]]
     if objects:
         x, y, bw, bh = objects[int(rng.integers(len(objects)))]["bbox"]

@@ -27,10 +27,11 @@ def downsample_rgb(rgb: np.ndarray, factor: int) -> np.ndarray:
 
 
 def downsample_labels(labels: np.ndarray, factor: int) -> np.ndarray:
-    """(H/f, W/f): the label of each block's pixel nearest its centre (labels are never mixed)."""
+    """(..., H/f, W/f): the label of each block's pixel nearest its centre (labels are never mixed),
+    over the last two axes (a label image, or a stack of instance masks)."""
     if factor == 1:
         return labels
-    h, w = labels.shape
+    h, w = labels.shape[-2:]
     if h % factor or w % factor:
         raise ValueError(f"labels {w}x{h} do not divide by the downsampling factor {factor}")
-    return labels[factor // 2 :: factor, factor // 2 :: factor]
+    return labels[..., factor // 2 :: factor, factor // 2 :: factor]

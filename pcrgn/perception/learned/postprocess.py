@@ -166,10 +166,8 @@ def merge_mirrored(direct: Instances, mirror: Instances, config: PostprocessConf
     becomes the mean of its own and that of the best of them from the other view, 0 where the
     other view has none: a detection both views make keeps its score, one seen once is halved.
     Then `config.score_threshold` and `config.max_detections` apply to the merged scores."""
-    boxes = np.concatenate([direct.boxes, mirror.boxes])
-    classes = np.concatenate([direct.classes, mirror.classes])
-    scores = np.concatenate([direct.scores, mirror.scores])
-    masks = np.concatenate([direct.masks, mirror.masks])
+    both = _concatenate(direct, mirror)
+    boxes, classes, scores, masks = both.boxes, both.classes, both.scores, both.masks
     view = np.repeat([0, 1], [len(direct), len(mirror)])
     order = np.argsort(-scores, kind="stable")
     taken = np.zeros(len(scores), dtype=bool)
@@ -203,13 +201,23 @@ def merge_scales(fine: Instances, coarse: Instances, config: PostprocessConfig) 
         side = np.maximum(found.boxes[:, 2] - found.boxes[:, 0], found.boxes[:, 3] - found.boxes[:, 1])
         return (found.classes < len(OBJECT_IDS)) & (side < LARGE * width)
 
-    keep_fine, keep_coarse = small_object(fine), ~small_object(coarse)
-    boxes = np.concatenate([fine.boxes[keep_fine], coarse.boxes[keep_coarse]]).reshape(-1, 4)
-    classes = np.concatenate([fine.classes[keep_fine], coarse.classes[keep_coarse]])
-    scores = np.concatenate([fine.scores[keep_fine], coarse.scores[keep_coarse]])
-    masks = np.concatenate([fine.masks[keep_fine], coarse.masks[keep_coarse]])
-    order = np.argsort(-scores, kind="stable")[: config.max_detections]
-    return Instances(boxes[order], classes[order], scores[order], masks[order])
+    found = _concatenate(_subset(fine, small_object(fine)), _subset(coarse, ~small_object(coarse)))
+    return _subset(found, np.argsort(-found.scores, kind="stable")[: config.max_detections])
+
+
+def _subset(found: Instances, index: np.ndarray) -> Instances:
+    """The detections `index` (a boolean mask or positions) selects, in its order."""
+    return Instances(found.boxes[index].reshape(-1, 4), found.classes[index], found.scores[index], found.masks[index])
+
+
+def _concatenate(first: Instances, second: Instances) -> Instances:
+    """One image's detections from two sources, `first`'s then `second`'s."""
+    return Instances(
+        np.concatenate([first.boxes, second.boxes]).reshape(-1, 4),
+        np.concatenate([first.classes, second.classes]),
+        np.concatenate([first.scores, second.scores]),
+        np.concatenate([first.masks, second.masks]),
+    )
 
 
 def _empty(size) -> Instances:

@@ -199,13 +199,13 @@ def evaluate_segmenter(
     result = score_views(segmenter, images, entries, annotations)
     sample = images[:: max(len(images) // 20, 1)][:20]
     latency = {"frame": f"{FRAME_SIZE[1]}x{FRAME_SIZE[0]}", "threads": 1}
-    latency["torch_ms"] = round(frame_latency(LearnedSegmenter(weights, backend="torch", flip=flip), sample), 1)
-    if segmenter.weights.with_suffix(".onnx").is_file():
-        onnx = LearnedSegmenter(weights, backend="onnxruntime", flip=flip)
-        latency["onnxruntime_ms"] = round(frame_latency(onnx, sample), 1)
+    backends = ["torch", "onnxruntime"] if segmenter.weights.with_suffix(".onnx").is_file() else ["torch"]
+    timed = {name: LearnedSegmenter(weights, backend=name, flip=flip) for name in backends}
+    for name, timed_segmenter in timed.items():
+        latency[f"{name}_ms"] = round(frame_latency(timed_segmenter, sample), 1)
     if "hand" in segmenter.inputs:  # hand frames run the network at their own inputs
-        chosen = LearnedSegmenter(weights, backend=backend, flip=flip)
-        latency[f"hand_{chosen.backend}_ms"] = round(frame_latency(chosen, sample, camera="hand"), 1)
+        hand = frame_latency(timed[segmenter.backend], sample, camera="hand")
+        latency[f"hand_{segmenter.backend}_ms"] = round(hand, 1)
     if render_seed is not None:
         latency["render_ms"] = round(render_latency(render_seed), 1)
     return {
