@@ -411,25 +411,37 @@ def seg_export(
     camera_inputs: str = typer.Option(
         None, help="Per camera, one or two network inputs (fine pass, coarse pass): head=640x480+320x240,hand=320x240."
     ),
+    int8: bool = typer.Option(
+        False, "--int8/--no-int8", help="Also an 8-bit graph, calibrated and scored on the --val views."
+    ),
 ) -> None:
-    """Ship weights: the checked .pt, its ONNX graph, and a manifest with the faster backend."""
+    """Ship weights: the checked .pt, its ONNX graph(s), and a manifest with the fastest backend that agrees."""
     import sys
 
     from pcrgn.perception.learned.report import collected_views, export
     from pcrgn.perception.learned.weights import WeightsError
 
     try:
-        images, _, _ = collected_views(val)
+        views = collected_views(val)
+        images = views[0]
         size = None if input_size is None else _camera_size(input_size, "--input-size")[::-1]
         sample = images[:: max(len(images) // 20, 1)][:20]
         cameras = None if camera_inputs is None else _camera_inputs(camera_inputs)
-        result = export(weights, out, sample, "pcrgn " + " ".join(sys.argv[1:]), size, cameras)
+        command = "pcrgn " + " ".join(sys.argv[1:])
+        result = export(weights, out, sample, command, size, cameras, views if int8 else None)
     except (WeightsError, FileNotFoundError, ValueError) as error:
         raise typer.BadParameter(str(error)) from None
     typer.echo(
         f"torch {result['torch_ms']} ms, ONNX Runtime {result['onnxruntime_ms']} ms per 640x480 frame "
-        f"(outputs agree: {result['agree']}); default backend: {result['backend']}; wrote {out}"
+        f"(outputs agree: {result['agree']})"
     )
+    if int8:
+        quantized = result["int8"]
+        typer.echo(
+            f"8-bit graph {result['onnxruntime-int8_ms']} ms a frame; val mask AP {quantized['int8_ap']} against "
+            f"{quantized['float_ap']} for the float graph over {quantized['val_views']} views"
+        )
+    typer.echo(f"default backend: {result['backend']}; wrote {out}")
 
 
 @seg_app.command("eval")
@@ -438,7 +450,7 @@ def seg_eval(
     seeds: str = typer.Option(None, help="Render these scenes' views (comma-separated seeds)."),
     data: Path = typer.Option(None, help="A collected folder instead of rendering."),
     weights: Path = typer.Option(None, help="Weights file (default: the shipped segmenter)."),
-    backend: str = typer.Option("auto", help="auto | torch | onnxruntime."),
+    backend: str = typer.Option("auto", help="auto | torch | onnxruntime | onnxruntime-int8."),
     out: Path = typer.Option(Path("out/seg_eval.json"), help="Results JSON (ap, ap50, ap75, per category, latency)."),
     picture: Path = typer.Option(None, help="PNG of predictions beside ground truth (default: beside --out)."),
     flip: bool = typer.Option(False, "--flip/--no-flip", help="Merge each view's detections with its mirror image's."),

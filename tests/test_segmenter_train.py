@@ -14,10 +14,11 @@ from pcrgn.cli import app
 from pcrgn.perception.learned.collect import CollectConfig, collect, scene_views
 from pcrgn.perception.learned.model import YolactConfig
 from pcrgn.perception.learned.postprocess import merge_scales
-from pcrgn.perception.learned.report import export
+from pcrgn.perception.learned.quantize import AP_TOLERANCE, int8_path
+from pcrgn.perception.learned.report import collected_views, export
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
 from pcrgn.perception.learned.train import Run, TrainConfig, train
-from pcrgn.perception.learned.weights import WeightsError, load_weights, save_weights, write_manifest
+from pcrgn.perception.learned.weights import WeightsError, load_weights, manifest_path, save_weights, write_manifest
 
 SMALL = YolactConfig(width=8, fpn_channels=16, num_prototypes=4)
 
@@ -107,6 +108,38 @@ def test_export_replaces_a_shipped_model_with_its_manifests(trained_weights, dat
     manifest = json.loads((tmp_path / "segmenter.pt.json").read_text())
     assert manifest["command"] == "second"
     assert LearnedSegmenter(tmp_path / "segmenter.pt").outputs(images[0])
+
+
+def test_an_8_bit_graph_is_calibrated_scored_and_never_left_beside_other_weights(
+    trained_weights, dataset, tmp_path, monkeypatch
+) -> None:
+    views = collected_views(dataset)
+    images = views[0][:2]
+    result = export(trained_weights, tmp_path, images, "with int8", int8_views=views)
+    shipped = tmp_path / "segmenter.pt"
+    manifest = json.loads(manifest_path(shipped).read_text())
+    assert manifest["int8"] == result["int8"] and manifest["int8"]["calibration_views"] == len(views[0])
+    assert manifest["latency"]["onnxruntime-int8_ms"] > 0
+    assert manifest["int8"]["agree"] == (manifest["int8"]["float_ap"] - manifest["int8"]["int8_ap"] <= AP_TOLERANCE)
+    float_graph = LearnedSegmenter(shipped, backend="onnxruntime")
+    eight_bit = LearnedSegmenter(shipped, backend="onnxruntime-int8")
+    a, b = float_graph.outputs(images[0]), eight_bit.outputs(images[0])
+    for name in a:  # 8-bit steps of each tensor's range: close to the float outputs, not equal to them
+        spread = float(a[name].max() - a[name].min())
+        assert a[name].shape == b[name].shape and 0 < float((a[name] - b[name]).abs().max()) < 0.1 * spread, name
+
+    graph = int8_path(shipped)
+    graph.write_bytes(graph.read_bytes()[:-10])
+    with pytest.raises(WeightsError, match="truncated or replaced"):
+        LearnedSegmenter(shipped, backend="onnxruntime-int8")
+
+    monkeypatch.setattr("pcrgn.perception.learned.report.AP_TOLERANCE", -1.0)  # no 8-bit graph agrees
+    refused = export(trained_weights, tmp_path, images, "refused", int8_views=views)
+    assert not refused["int8"]["agree"] and refused["backend"] in ("torch", "onnxruntime")
+    export(trained_weights, tmp_path, images, "float only")
+    assert not graph.exists() and not manifest_path(graph).exists()
+    with pytest.raises(WeightsError, match="--int8"):
+        LearnedSegmenter(shipped, backend="onnxruntime-int8")
 
 
 def test_damaged_or_foreign_weights_give_one_clear_error(trained_weights, tmp_path) -> None:

@@ -18,6 +18,7 @@ from pcrgn.perception.learned.coco import decode_mask
 from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
 from pcrgn.perception.learned.model import Yolact
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS
+from pcrgn.perception.learned.quantize import AP_TOLERANCE, calibration_picks, int8_path, quantize
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
 from pcrgn.perception.learned.weights import SHIPPED, load_weights, manifest_path, save_weights, write_manifest
 from pcrgn.viz.frames import instance_colours, label_mask
@@ -111,13 +112,16 @@ def export(
     command: str,
     input_size: tuple[int, int] | None = None,
     camera_inputs: dict[str, list[tuple[int, int]]] | None = None,
+    int8_views: tuple[list, list[dict], list[dict]] | None = None,
 ) -> dict:
     """Copy `weights` to `out`/segmenter.pt with its ONNX graph; time torch against ONNX Runtime on
     `images` in one run and record the faster backend (ONNX Runtime only if the outputs agree).
     `input_size` (height, width): ship the network at that input, anchors unchanged in pixels
     (`YolactConfig.at_input`); by default at the input it was trained at. `camera_inputs`: the
     inputs of some cameras, one or two passes each (`LearnedSegmenter(inputs=)`), recorded with
-    the weights."""
+    the weights. `int8_views`: (images, entries, annotations) of val views to calibrate and score
+    an 8-bit graph on (`quantize.py`); it becomes the default if its mask AP there is within
+    `AP_TOLERANCE` of the float graph's and it is the fastest."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     model, info = load_weights(weights)
@@ -130,18 +134,52 @@ def export(
     if camera_inputs:
         info["inputs"] = {camera: [list(size) for size in sizes] for camera, sizes in camera_inputs.items()}
     target = out / SHIPPED.name
-    for shipped in (target, target.with_suffix(".onnx")):  # the old manifests describe the old files
+    graph = target.with_suffix(".onnx")
+    for shipped in (target, graph, int8_path(target)):  # the old manifests describe the old files
         manifest_path(shipped).unlink(missing_ok=True)
+    int8_path(target).unlink(missing_ok=True)  # an 8-bit graph of other weights must not stay beside these
     save_weights(target, model, info)
-    export_onnx(model, target.with_suffix(".onnx"))
+    export_onnx(model, graph)
+    write_manifest(graph)
     on_torch, on_onnx = LearnedSegmenter(target, backend="torch"), LearnedSegmenter(target, backend="onnxruntime")
     torch_ms, onnx_ms = frame_latency(on_torch, images), frame_latency(on_onnx, images)
     agree, difference = backends_agree(on_torch, on_onnx, agent_frames(images[:8]))
-    backend = "onnxruntime" if agree and onnx_ms < torch_ms else "torch"
     timing = {"torch_ms": round(torch_ms, 1), "onnxruntime_ms": round(onnx_ms, 1), "max_output_difference": difference}
-    write_manifest(target, {"backend": backend, "command": command, "info": info, "latency": timing})
-    write_manifest(target.with_suffix(".onnx"))
-    return {"backend": backend, "agree": agree, **timing}
+    speeds = {"torch": torch_ms, **({"onnxruntime": onnx_ms} if agree else {})}
+    extra = {}
+    if int8_views is not None:
+        extra["int8"] = _export_int8(target, int8_views)
+        int8_ms = frame_latency(LearnedSegmenter(target, backend="onnxruntime-int8"), images)
+        timing["onnxruntime-int8_ms"] = round(int8_ms, 1)
+        if agree and extra["int8"]["agree"]:
+            speeds["onnxruntime-int8"] = int8_ms
+    backend = min(speeds, key=speeds.get)
+    write_manifest(target, {"backend": backend, "command": command, "info": info, "latency": timing, **extra})
+    return {"backend": backend, "agree": agree, **timing, **extra}
+
+
+def _export_int8(target: Path, views: tuple[list, list[dict], list[dict]]) -> dict:
+    """Write and check the 8-bit graph of the float graph beside `target`: calibrated on a seeded
+    sample of `views` at each camera's inputs, then both graphs scored on all of them."""
+    images, entries, annotations = views
+    on_float = LearnedSegmenter(target, backend="onnxruntime", postprocess=AP_POSTPROCESS)
+    picks = calibration_picks(len(images))
+    inputs = [
+        on_float.network_input(frame, size)
+        for i, frame in zip(picks, agent_frames([images[i] for i in picks]))
+        for size in on_float.inputs_for(entries[i]["camera"])
+    ]
+    write_manifest(quantize(target.with_suffix(".onnx"), int8_path(target), inputs))
+    on_int8 = LearnedSegmenter(target, backend="onnxruntime-int8", postprocess=AP_POSTPROCESS)
+    float_ap = score_views(on_float, images, entries, annotations)["ap"]
+    int8_ap = score_views(on_int8, images, entries, annotations)["ap"]
+    return {
+        "calibration_views": len(picks),
+        "val_views": len(images),
+        "float_ap": round(float_ap, 4),
+        "int8_ap": round(int8_ap, 4),
+        "agree": float_ap - int8_ap <= AP_TOLERANCE,
+    }
 
 
 def save_predictions(path: Path, segmenter: LearnedSegmenter, images, entries, annotations, count: int = 4) -> Path:
@@ -199,7 +237,8 @@ def evaluate_segmenter(
     result = score_views(segmenter, images, entries, annotations)
     sample = images[:: max(len(images) // 20, 1)][:20]
     latency = {"frame": f"{FRAME_SIZE[1]}x{FRAME_SIZE[0]}", "threads": 1}
-    backends = ["torch", "onnxruntime"] if segmenter.weights.with_suffix(".onnx").is_file() else ["torch"]
+    graphs = {"onnxruntime": segmenter.weights.with_suffix(".onnx"), "onnxruntime-int8": int8_path(segmenter.weights)}
+    backends = ["torch"] + [name for name, graph in graphs.items() if graph.is_file()]
     timed = {name: LearnedSegmenter(weights, backend=name, flip=flip) for name in backends}
     for name, timed_segmenter in timed.items():
         latency[f"{name}_ms"] = round(frame_latency(timed_segmenter, sample), 1)

@@ -6,7 +6,8 @@ not the binary masks, so edges stay smooth). The weights can name the inputs per
 two passes: a full-resolution pass and a half-resolution one, each detection taken from the pass
 that sees it best (`postprocess.merge_scales`). With `flip`, the network also runs on the
 mirrored frame and the two views' detections are merged (`postprocess.merge_mirrored`):
-test-time augmentation, twice the network time for a higher mask AP.
+test-time augmentation, twice the network time for a higher mask AP. ONNX Runtime can run the
+float graph or its 8-bit one (`quantize.py`).
 """
 
 from __future__ import annotations
@@ -30,10 +31,11 @@ from pcrgn.perception.learned.postprocess import (
     merge_scales,
     mirrored,
 )
+from pcrgn.perception.learned.quantize import int8_path
 from pcrgn.perception.learned.weights import SHIPPED, WeightsError, check_manifest, load_weights
 from pcrgn.perception.segmenter import Detection, Segmenter
 
-BACKENDS = ("auto", "torch", "onnxruntime")
+BACKENDS = ("auto", "torch", "onnxruntime", "onnxruntime-int8")
 OUTPUTS = ("classes", "boxes", "coefficients", "prototypes")
 
 
@@ -75,6 +77,7 @@ class _OnnxBackend:
         import onnxruntime
 
         check_manifest(path)
+        self.path = path
         options = onnxruntime.SessionOptions()
         options.intra_op_num_threads = threads
         options.inter_op_num_threads = 1
@@ -108,7 +111,8 @@ class LearnedSegmenter(Segmenter):
         inputs: dict[str, list[tuple[int, int]]] | None = None,
     ):
         """`weights`: a weights file (default: the shipped one). `backend`: torch, onnxruntime, or
-        auto (ONNX Runtime when an ONNX graph sits beside the weights, as for the shipped ones).
+        onnxruntime-int8 (the 8-bit graph of `pcrgn seg export --int8`), or auto (the one `pcrgn seg
+        export` chose for these weights, else ONNX Runtime when an ONNX graph sits beside them).
         `threads`: CPU threads for inference (1 leaves the other core to the simulator). `flip`:
         merge the detections of the frame and of its mirror image. `inputs`: for a camera, the
         network's inputs (height, width), one or two (a fine pass, then a coarse one); by default
@@ -121,14 +125,20 @@ class LearnedSegmenter(Segmenter):
         self.postprocess = postprocess
         self.flip = flip
         self.name = "learned+flip" if flip else "learned"
-        onnx_path = self.weights.with_suffix(".onnx")
-        if backend == "auto":  # the backend `pcrgn seg export` measured faster, else ONNX Runtime if exported
+        if backend == "auto":  # the backend `pcrgn seg export` chose, else ONNX Runtime if exported
             measured = check_manifest(self.weights).get("backend")
-            backend = measured or ("onnxruntime" if onnx_path.is_file() else "torch")
-        if backend == "onnxruntime" and not onnx_path.is_file():
-            raise WeightsError(f"no ONNX graph beside {self.weights}: run `pcrgn seg export` first")
+            backend = measured or ("onnxruntime" if self.weights.with_suffix(".onnx").is_file() else "torch")
         self.backend = backend
-        self._run = _OnnxBackend(onnx_path, threads) if backend == "onnxruntime" else _TorchBackend(self.model, threads)
+        if backend == "torch":
+            self._run = _TorchBackend(self.model, threads)
+        else:
+            onnx_path = int8_path(self.weights) if backend == "onnxruntime-int8" else self.weights.with_suffix(".onnx")
+            if not onnx_path.is_file():
+                option = " --int8" if backend == "onnxruntime-int8" else ""
+                raise WeightsError(
+                    f"no ONNX graph {onnx_path.name} beside {self.weights}: run `pcrgn seg export{option}`"
+                )
+            self._run = _OnnxBackend(onnx_path, threads)
         named = inputs if inputs is not None else self.info.get("inputs", {})
         self.inputs = {camera: tuple((int(h), int(w)) for h, w in sizes) for camera, sizes in named.items()}
         """The network's inputs per camera, where they are not the configured one."""
@@ -137,7 +147,7 @@ class LearnedSegmenter(Segmenter):
         fixed = getattr(self._run, "fixed_size", ())
         if fixed and any(size != fixed for sizes in self.inputs.values() for size in sizes):
             raise WeightsError(
-                f"ONNX graph {onnx_path} takes {fixed[1]}x{fixed[0]} images only, and these weights name other "
+                f"ONNX graph {self._run.path} takes {fixed[1]}x{fixed[0]} images only, and these weights name other "
                 "inputs for some cameras: export it again with `pcrgn seg export`"
             )
         self._anchors = {self.input_size: self.model.anchors}
@@ -160,9 +170,9 @@ class LearnedSegmenter(Segmenter):
     def outputs(self, rgb: np.ndarray, camera: str = "head") -> dict[str, torch.Tensor]:
         """The network's raw outputs for an (H, W, 3) uint8 image from `camera` whose size is a whole
         multiple of that camera's (first) input (block-averaged down to it)."""
-        return self._run(self._network_input(rgb, self.inputs_for(camera)[0]))
+        return self._run(self.network_input(rgb, self.inputs_for(camera)[0]))
 
-    def _network_input(self, rgb: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    def network_input(self, rgb: np.ndarray, size: tuple[int, int]) -> np.ndarray:
         """(1, 3, h, w) float32 in [0, 1]: the image block-averaged down to the input `size`."""
         h, w = size
         factor = rgb.shape[1] // w
@@ -182,7 +192,7 @@ class LearnedSegmenter(Segmenter):
         `flip` for its mirror image."""
         passes = []
         for size in self.inputs_for(camera):
-            image = self._network_input(rgb, size)
+            image = self.network_input(rgb, size)
             views = [image, np.ascontiguousarray(image[..., ::-1])] if self.flip else [image]  # block means commute
             passes.append((size, [self._run(view) for view in views]))
         return passes
