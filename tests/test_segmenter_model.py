@@ -17,6 +17,7 @@ from pcrgn.perception.learned.postprocess import (
     PostprocessConfig,
     binary_masks,
     box_crop,
+    class_candidates,
     detect,
     merge_mirrored,
     merge_scales,
@@ -96,6 +97,21 @@ def dense_masks(prototypes, coefficients, boxes, size) -> torch.Tensor:
     logits = torch.einsum("khw,nk->nhw", prototypes, coefficients)
     logits = torch.nn.functional.interpolate(logits[None], size=tuple(size), mode="bilinear", align_corners=False)[0]
     return torch.sigmoid(logits) * box_crop(boxes, size)
+
+
+def test_class_candidates_are_the_anchors_a_softmax_over_all_of_them_passes() -> None:
+    # worked by hand: logits (bg, a, b) = (0, ln 3, 0) give softmax (0.2, 0.6, 0.2); (ln 4, 0, 0): (2/3, 1/6, 1/6)
+    logits = torch.tensor([[0.0, np.log(3.0), 0.0], [np.log(4.0), 0.0, 0.0]], dtype=torch.float32)
+    index, scores = class_candidates(logits, 0.5)
+    assert index.tolist() == [0] and torch.allclose(scores, torch.tensor([[0.6, 0.2]]))
+    assert class_candidates(logits, 0.0)[0].tolist() == [0, 1]
+    generator = torch.Generator().manual_seed(0)
+    logits = 3 * torch.randn(5000, 31, generator=generator)
+    for threshold in (0.05, 0.3, 0.6):
+        expected = (torch.softmax(logits, dim=-1)[:, 1:].max(dim=1).values >= threshold).nonzero().flatten()
+        index, scores = class_candidates(logits, threshold)
+        assert torch.equal(index, expected) and 0 < len(index) < len(logits), threshold
+        assert torch.allclose(scores, torch.softmax(logits[expected], dim=-1)[:, 1:])
 
 
 def test_masks_are_the_sigmoid_of_the_prototype_combination_cropped_to_the_box() -> None:

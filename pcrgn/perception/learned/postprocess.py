@@ -109,6 +109,22 @@ def box_crop(boxes: torch.Tensor, size) -> torch.Tensor:
     return (inside_y[:, :, None] & inside_x[:, None, :]).to(boxes.dtype)
 
 
+def class_candidates(logits: torch.Tensor, threshold: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """The anchors whose best object or furniture class scores `threshold` or more under the softmax
+    of their (A, 1 + C) `logits` (background first), and their (n, C) class scores.
+
+    A class's softmax score is at most the sigmoid of its logit less the background's, so only the
+    anchors that pass that bound (a max and a subtraction over all anchors) need the softmax:
+    the same anchors as a softmax over all of them, at a fraction of the time."""
+    near = torch.arange(len(logits))
+    if threshold > 0.0:
+        bound = logits[:, 1:].amax(dim=1) - logits[:, 0]
+        near = (bound >= math.log(threshold / (1.0 - threshold)) - 1e-4).nonzero().flatten()  # rounding margin
+    scores = torch.softmax(logits[near], dim=-1)[:, 1:]
+    passed = scores.max(dim=1).values >= threshold
+    return near[passed], scores[passed]
+
+
 def detect(
     outputs: dict[str, torch.Tensor], anchors: torch.Tensor, size, config: PostprocessConfig = PostprocessConfig()
 ) -> list[Instances]:
@@ -117,13 +133,12 @@ def detect(
     h, w = size
     scale = torch.tensor([w, h, w, h], dtype=torch.float32)
     for b in range(outputs["classes"].shape[0]):
-        scores = torch.softmax(outputs["classes"][b], dim=-1)[:, 1:]  # (A, C)
-        candidates = (scores.max(dim=1).values >= config.score_threshold).nonzero().flatten()
+        candidates, scores = class_candidates(outputs["classes"][b], config.score_threshold)
         if len(candidates) == 0:
             results.append(_empty(size))
             continue
         boxes = decode(outputs["boxes"][b, candidates], anchors[candidates]).clamp(0.0, 1.0)
-        index, classes, kept = fast_nms(boxes, scores[candidates].T, config.nms_iou, config.top_k)
+        index, classes, kept = fast_nms(boxes, scores.T, config.nms_iou, config.top_k)
         good = kept >= config.score_threshold
         index, classes, kept = (x[good][: config.max_detections] for x in (index, classes, kept))
         masks = binary_masks(
