@@ -115,6 +115,9 @@ def test_eval_refuses_to_finish_a_run_made_with_other_weights(no_episodes, tmp_p
     results.save(out, HEADER | {"weights": other}, [])
     line = _fails([*EVAL, "--out", str(out)])
     assert "holds a different run (weights" in line and "0123456789abcdef" in line
+    backend = "torch" if HEADER["weights"]["segmenter_backend"] != "torch" else "onnxruntime"
+    results.save(out, HEADER | {"weights": HEADER["weights"] | {"segmenter_backend": backend}}, [])
+    assert "holds a different run (weights" in _fails([*EVAL, "--out", str(out)])  # same files, other backend
     before_weights = {k: v for k, v in HEADER.items() if k != "weights"}  # a file from before they were recorded
     results.save(out, before_weights, [])
     assert "holds a different run (weights None" in _fails([*EVAL, "--out", str(out)])

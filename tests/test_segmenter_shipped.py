@@ -14,7 +14,8 @@ from pcrgn.perception.learned.categories import OBJECT_IDS, SEG_CATEGORIES
 from pcrgn.perception.learned.coco import decode_mask
 from pcrgn.perception.learned.collect import iter_scene_views
 from pcrgn.perception.learned.postprocess import mirrored
-from pcrgn.perception.learned.runtime import LearnedSegmenter
+from pcrgn.perception.learned.quantize import int8_path
+from pcrgn.perception.learned.runtime import BACKENDS, LearnedSegmenter
 from pcrgn.perception.learned.weights import SHIPPED, check_manifest, manifest_path
 from pcrgn.perception.registry import shared_segmenter
 from pcrgn.runner.run import EvalConfig, run_episode
@@ -31,12 +32,15 @@ found), the second's 0.58, the first's 0.50."""
 
 
 def test_the_shipped_files_match_their_manifests() -> None:
-    for path in (SHIPPED, SHIPPED.with_suffix(".onnx")):
-        assert manifest_path(path).is_file(), path
-        assert check_manifest(path)["bytes"] == path.stat().st_size
-        assert path.stat().st_size < 20_000_000  # the repository's limit per weights file
     manifest = json.loads(manifest_path(SHIPPED).read_text())
-    assert manifest["backend"] in ("torch", "onnxruntime") and "pcrgn seg export" in manifest["command"]
+    assert manifest["backend"] in BACKENDS[1:] and "pcrgn seg export" in manifest["command"]
+    eight_bit = ("int8" in manifest) == int8_path(SHIPPED).is_file()  # exported with --int8, or not at all
+    assert eight_bit and (manifest["backend"] != "onnxruntime-int8" or manifest["int8"]["agree"])
+    for path in (SHIPPED, SHIPPED.with_suffix(".onnx"), int8_path(SHIPPED)):
+        if path.exists() or path != int8_path(SHIPPED):
+            assert manifest_path(path).is_file(), path
+            assert check_manifest(path)["bytes"] == path.stat().st_size
+            assert path.stat().st_size < 20_000_000  # the repository's limit per weights file
 
 
 @pytest.fixture(scope="module")

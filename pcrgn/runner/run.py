@@ -82,14 +82,17 @@ class EvalConfig:
 
 def shipped_weights() -> dict[str, str | None]:
     """The SHA-256 (first 16 hex digits, from the manifests) of the shipped segmenter and grasp
-    detector weights; None for a file without a manifest."""
+    detector weights, and the segmenter's default backend (float or 8-bit graphs detect a little
+    differently); None for a file without a manifest."""
     from pcrgn.grasp.learned.weights import SHIPPED as GRASP
     from pcrgn.perception.learned.weights import SHIPPED as SEGMENTER
 
     found = {}
     for name, path in (("segmenter", SEGMENTER), ("grasp_detector", GRASP)):
-        manifest = manifest_path(path)
-        found[name] = json.loads(manifest.read_text())["sha256"][:16] if manifest.is_file() else None
+        manifest = json.loads(manifest_path(path).read_text()) if manifest_path(path).is_file() else {}
+        found[name] = manifest["sha256"][:16] if manifest else None
+        if name == "segmenter":
+            found["segmenter_backend"] = manifest.get("backend")
     return found
 
 
