@@ -23,5 +23,9 @@ pcrgn seg collect --split train --scale 1 --out "$data/seg_train_full" --workers
 pcrgn seg collect --split val --scale 1 --out "$data/seg_val_full" --workers "${WORKERS:-1}"
 pcrgn seg train --data "$data/seg_train_full" --val "$data/seg_val_full" --out "${run}_full" --steps 4000 \
   --batch-size 8 --lr 1e-3 --seed 4 --eval-every 1000 --init "${run}_cont2/best.pt" --threads "${THREADS:-1}"
-pcrgn seg export --weights "${run}_full/best.pt" --val "$data/seg_val_full" --input-size 640x480 \
-  --camera-inputs head=640x480+320x240,hand=320x240
+# A fifth schedule of the same recipe from the fourth's best; shipped with an 8-bit graph (the
+# default backend where its val mask AP is within 0.01 of the float graph's and it is faster).
+pcrgn seg train --data "$data/seg_train_full" --val "$data/seg_val_full" --out "${run}_full2" --steps 6000 \
+  --batch-size 8 --lr 1e-3 --seed 5 --eval-every 1000 --init "${run}_full/best.pt" --threads "${THREADS:-1}"
+pcrgn seg export --weights "${run}_full2/best.pt" --val "$data/seg_val_full" --input-size 640x480 \
+  --camera-inputs head=640x480+320x240,hand=320x240 --int8

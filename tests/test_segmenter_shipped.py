@@ -25,10 +25,11 @@ GOLDEN_SCENE, GOLDEN_VIEWS = 64, tuple(range(0, 50, 5))
 """Ten views of the first val scene at 640x480, as the benchmark renders them (no randomisation)."""
 MEAN_IOU_BAR = 0.80
 """Mean, over the object instances of those views, of the best same-category mask IoU (a missed
-instance counts 0). Measured for the shipped weights (fine-tuned on 640x480 frames, head frames
-in two passes, hand frames at 320x240): 0.845 over 24 instances (22 found, at IoU 0.79-0.98),
-0.849 with the mirror image too (`flip`); the third schedule's 320x240 weights measured 0.73 (20
-found), the second's 0.58, the first's 0.50."""
+instance counts 0). Measured for the shipped weights (the fifth schedule, fine-tuned on 640x480
+frames, head frames in two passes, hand frames at 320x240) over 24 instances: 0.885 on the 8-bit
+graph (23 found, at IoU 0.85-0.97), 0.845 with the mirror image too (`flip`); 0.842 on the float
+graph (22 found), 0.882 with `flip`. The fourth schedule's weights measured 0.845, the third's
+(320x240) 0.73, the second's 0.58, the first's 0.50."""
 
 
 def test_the_shipped_files_match_their_manifests() -> None:
@@ -54,9 +55,10 @@ def golden_views(full_world):
     return list(iter_scene_views(GOLDEN_SCENE, 50, randomize=False, world=full_world, indices=GOLDEN_VIEWS, scale=1))
 
 
+@pytest.mark.parametrize("backend", ["onnxruntime-int8", "onnxruntime"])
 @pytest.mark.parametrize("flip", [False, True])
-def test_golden_frames_are_segmented_as_measured(golden_views, flip: bool) -> None:
-    segmenter = LearnedSegmenter(flip=flip)
+def test_golden_frames_are_segmented_as_measured(golden_views, backend: str, flip: bool) -> None:
+    segmenter = LearnedSegmenter(backend=backend, flip=flip)
     ious = []
     for view in golden_views:
         found = segmenter.instances(view.image, view.entry["camera"])
