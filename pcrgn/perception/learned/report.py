@@ -19,7 +19,7 @@ from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
 from pcrgn.perception.learned.model import Yolact
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS
 from pcrgn.perception.learned.quantize import AP_TOLERANCE, calibration_picks, int8_path, quantize
-from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
+from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx, graph_path
 from pcrgn.perception.learned.weights import SHIPPED, load_weights, manifest_path, save_weights, write_manifest
 from pcrgn.viz.frames import instance_colours, label_mask
 
@@ -237,8 +237,8 @@ def evaluate_segmenter(
     result = score_views(segmenter, images, entries, annotations)
     sample = images[:: max(len(images) // 20, 1)][:20]
     latency = {"frame": f"{FRAME_SIZE[1]}x{FRAME_SIZE[0]}", "threads": 1}
-    graphs = {"onnxruntime": segmenter.weights.with_suffix(".onnx"), "onnxruntime-int8": int8_path(segmenter.weights)}
-    backends = ["torch"] + [name for name, graph in graphs.items() if graph.is_file()]
+    graphs = ("onnxruntime", "onnxruntime-int8")
+    backends = ["torch"] + [name for name in graphs if graph_path(segmenter.weights, name).is_file()]
     timed = {name: LearnedSegmenter(weights, backend=name, flip=flip) for name in backends}
     for name, timed_segmenter in timed.items():
         latency[f"{name}_ms"] = round(frame_latency(timed_segmenter, sample), 1)

@@ -39,6 +39,11 @@ BACKENDS = ("auto", "torch", "onnxruntime", "onnxruntime-int8")
 OUTPUTS = ("classes", "boxes", "coefficients", "prototypes")
 
 
+def graph_path(weights: Path, backend: str) -> Path:
+    """The ONNX graph an ONNX Runtime backend (onnxruntime or onnxruntime-int8) runs for `weights`."""
+    return int8_path(weights) if backend == "onnxruntime-int8" else Path(weights).with_suffix(".onnx")
+
+
 def export_onnx(model: Yolact, path: Path) -> Path:
     """Write the network's raw outputs as an ONNX graph, traced at its configured input; the image
     height and width stay free (the network is fully convolutional), so one graph serves every
@@ -127,12 +132,12 @@ class LearnedSegmenter(Segmenter):
         self.name = "learned+flip" if flip else "learned"
         if backend == "auto":  # the backend `pcrgn seg export` chose, else ONNX Runtime if exported
             measured = check_manifest(self.weights).get("backend")
-            backend = measured or ("onnxruntime" if self.weights.with_suffix(".onnx").is_file() else "torch")
+            backend = measured or ("onnxruntime" if graph_path(self.weights, "onnxruntime").is_file() else "torch")
         self.backend = backend
         if backend == "torch":
             self._run = _TorchBackend(self.model, threads)
         else:
-            onnx_path = int8_path(self.weights) if backend == "onnxruntime-int8" else self.weights.with_suffix(".onnx")
+            onnx_path = graph_path(self.weights, backend)
             if not onnx_path.is_file():
                 option = " --int8" if backend == "onnxruntime-int8" else ""
                 raise WeightsError(
