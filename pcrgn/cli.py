@@ -331,6 +331,9 @@ def seg_collect(
     ),
     views: int = typer.Option(None, help="Views per scene (default: 96 for train seeds, 50 for others)."),
     scale: int = typer.Option(2, help="Downsampling of the 640x480 frames: 2 (320x240) or 1 (as rendered)."),
+    appearance: str = typer.Option(
+        "wide", help="Randomisation of the randomised scenes: wide (every colour alike) or mild (objects less)."
+    ),
 ) -> None:
     """Render the segmenter's COCO data set (images, RLE masks) from the robot's viewpoints."""
     from rich.console import Console
@@ -341,7 +344,7 @@ def seg_collect(
     scenes = _scene_seeds(split, seeds)
     writable_folder(out)
     try:
-        config = CollectConfig(views, randomize, scale)
+        config = CollectConfig(views, randomize, scale, appearance)
         stats = collect(scenes, out, config, workers, address)
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None

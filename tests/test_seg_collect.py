@@ -109,11 +109,32 @@ def test_resume_skips_a_finished_scene_and_refuses_other_settings(collected):
         collect([TRAIN_SEED], out, CollectConfig(views=VIEWS + 1))
 
 
+def test_appearance_is_part_of_a_shards_settings(collected, tmp_path):
+    """A set randomised one way refuses scenes of another; shards from before the setting
+    existed count as "wide"; an unknown name is refused up front."""
+    out, _ = collected
+    with pytest.raises(ValueError, match="collected with"):
+        collect([TRAIN_SEED], out, CollectConfig(views=VIEWS, appearance="mild"))
+    shard = json.loads(shard_path(out, TRAIN_SEED).read_text())
+    assert shard["appearance"] == "wide" and CollectConfig(appearance="mild").appearance_for(VAL_SEED) is None
+    legacy = tmp_path
+    (legacy / "shards").mkdir()
+    del shard["appearance"]
+    shard_path(legacy, TRAIN_SEED).write_text(json.dumps(shard))
+    assert collect([TRAIN_SEED], legacy, CollectConfig(views=VIEWS))["run"]["collected"] == []
+    with pytest.raises(ValueError, match="collected with"):
+        collect([TRAIN_SEED], legacy, CollectConfig(views=VIEWS, appearance="mild"))
+    with pytest.raises(ValueError, match="unknown appearance 'pale'"):
+        CollectConfig(appearance="pale")
+
+
 def test_randomisation_changes_train_images_only_in_colour(world):
     plain = next(iter_scene_views(TRAIN_SEED, 1, False, world, indices=[2]))
     varied = next(iter_scene_views(TRAIN_SEED, 1, True, world, indices=[2]))
     assert np.array_equal(plain.labels, varied.labels)
     assert np.abs(plain.image.astype(int) - varied.image.astype(int)).mean() > 3
+    mild = next(iter_scene_views(TRAIN_SEED, 1, True, world, indices=[2], appearance="mild"))
+    assert np.array_equal(mild.labels, plain.labels) and not np.array_equal(mild.image, varied.image)
     assert not plain.entry["randomized"] and varied.entry["randomized"]
     assert CollectConfig().randomize_for(TRAIN_SEED) and not CollectConfig().randomize_for(VAL_SEED)
 

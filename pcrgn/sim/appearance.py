@@ -21,9 +21,15 @@ import numpy as np
 from pcrgn.sim.scene import Scene
 
 
+def _check_range(owner: str, name: str, bounds: tuple[float, float]) -> None:
+    low, high = bounds
+    if not 0 <= low <= high:
+        raise ValueError(f"{owner}.{name} must be (low, high) with 0 <= low <= high, got {(low, high)}")
+
+
 @dataclass(frozen=True)
-class AppearanceConfig:
-    """How far the randomisation goes; the defaults keep most colours near the house's own."""
+class ColourJitter:
+    """How far one colour group (an object, a furniture piece, the walls, a floor) may move."""
 
     hue_sigma: float = 0.04
     """Standard deviation of a group's hue shift (hue in [0, 1))."""
@@ -35,6 +41,24 @@ class AppearanceConfig:
     """Range of a group's value (brightness) factor."""
     part_sigma: float = 0.02
     """Extra per-geom noise on hue, saturation and value, so the parts of a group differ a little."""
+
+    def __post_init__(self) -> None:
+        for name in ("saturation", "value"):
+            _check_range("ColourJitter", name, getattr(self, name))
+        if not 0 <= self.far_probability <= 1:
+            raise ValueError(f"ColourJitter.far_probability must be in [0, 1], got {self.far_probability}")
+        if self.hue_sigma < 0 or self.part_sigma < 0:
+            raise ValueError(f"ColourJitter sigmas must be >= 0, got {self.hue_sigma}, {self.part_sigma}")
+
+
+@dataclass(frozen=True)
+class AppearanceConfig:
+    """How far the randomisation goes; the defaults keep most colours near the house's own."""
+
+    objects: ColourJitter = ColourJitter()
+    """The graspable objects' colours."""
+    surroundings: ColourJitter = ColourJitter()
+    """Furniture, walls and floors."""
     light: tuple[float, float] = (0.55, 1.5)
     """Range of the factor on the directional light's diffuse intensity."""
     headlight: tuple[float, float] = (0.6, 1.4)
@@ -45,21 +69,26 @@ class AppearanceConfig:
     """The light's direction keeps at least this downward component (unit vector's -z)."""
 
     def __post_init__(self) -> None:
-        for name in ("saturation", "value", "light", "headlight"):
-            low, high = getattr(self, name)
-            if not 0 <= low <= high:
-                raise ValueError(
-                    f"AppearanceConfig.{name} must be (low, high) with 0 <= low <= high, got {(low, high)}"
-                )
-        if not 0 <= self.far_probability <= 1:
-            raise ValueError(f"AppearanceConfig.far_probability must be in [0, 1], got {self.far_probability}")
+        for name in ("light", "headlight"):
+            _check_range("AppearanceConfig", name, getattr(self, name))
         if not 0 < self.min_down <= 1:
             raise ValueError(f"AppearanceConfig.min_down must be in (0, 1], got {self.min_down}")
 
 
+APPEARANCES: dict[str, AppearanceConfig] = {
+    "wide": AppearanceConfig(),
+    "mild": AppearanceConfig(objects=ColourJitter(0.008, 0.03, (0.9, 1.1), (0.85, 1.15), 0.01)),
+}
+"""Named randomisations for the collector. "wide" moves every colour group alike, so that no
+category keeps one colour; "mild" moves the objects' colours much less (hue sigma 0.008 instead of
+0.04, a far hue 3% of the time), because some categories differ mainly in colour: the ball and the
+lemon are 0.04 apart in hue, the peach and the orange mostly in saturation (0.64 against 0.95)."""
+
+
 def colour_groups(scene: Scene) -> dict[str, np.ndarray]:
     """Geom ids that share one colour change: each object, each furniture piece, all walls
-    together, each room's floor; robot geoms are in none (the robot looks as it does)."""
+    together, each room's floor; robot geoms are in none (the robot looks as it does). Objects'
+    groups are named after their instances (`object_groups`)."""
     model, house = scene.model, scene.house
     groups: dict[str, np.ndarray] = {}
     for instance in house.instances:
@@ -74,19 +103,26 @@ def colour_groups(scene: Scene) -> dict[str, np.ndarray]:
     return groups
 
 
+def object_groups(scene: Scene) -> set[str]:
+    """The names of `colour_groups` that are graspable objects."""
+    return {instance.name for instance in scene.house.instances if instance.kind == "object"}
+
+
 def randomize(scene: Scene, rng: np.random.Generator, config: AppearanceConfig | None = None) -> None:
     """Change the scene's lights and colours in place (see `randomized` to undo it)."""
     config = config or AppearanceConfig()
     model = scene.model
     rgba = model.geom_rgba
-    for geoms in colour_groups(scene).values():
-        far = rng.random() < config.far_probability
-        hue_shift = rng.random() if far else rng.normal(0.0, config.hue_sigma)
-        saturation = rng.uniform(*config.saturation)
-        value = rng.uniform(*config.value)
+    objects = object_groups(scene)
+    for name, geoms in colour_groups(scene).items():
+        jitter = config.objects if name in objects else config.surroundings
+        far = rng.random() < jitter.far_probability
+        hue_shift = rng.random() if far else rng.normal(0.0, jitter.hue_sigma)
+        saturation = rng.uniform(*jitter.saturation)
+        value = rng.uniform(*jitter.value)
         for geom in geoms:
             h, s, v = colorsys.rgb_to_hsv(*rgba[geom, :3])
-            noise = rng.normal(0.0, config.part_sigma, 3)
+            noise = rng.normal(0.0, jitter.part_sigma, 3)
             h = (h + hue_shift + noise[0]) % 1.0
             # A grey (s ~ 0) only takes a hue when the colour is sent far.
             s = np.clip(max(s, 0.25 * far) * (saturation + noise[1]), 0.0, 1.0)

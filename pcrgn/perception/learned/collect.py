@@ -5,8 +5,8 @@ ground-truth segmentation, reduced by the collection scale (`NETWORK_SCALE`, 320
 told otherwise; `image.downsample_rgb` / `downsample_labels`) to what the network sees, and
 written as COCO: ``DIR/images/*.png`` and
 ``DIR/annotations.json`` (RLE masks, the shared category table). Train scenes (seeds 0-63) are
-rendered with randomised lights and colours by default (`pcrgn.sim.appearance`); other seeds as
-the benchmark renders them.
+rendered with randomised lights and colours by default (`pcrgn.sim.appearance`, the named
+randomisation `CollectConfig.appearance`); other seeds as the benchmark renders them.
 
 Scenes run in parallel on Ray (local by default, a cluster by address; one worker runs in this
 process). Each finished scene writes ``DIR/shards/<seed>.json`` atomically after its images, so a
@@ -63,9 +63,15 @@ class CollectConfig:
     """Appearance randomisation; None: on for train seeds only."""
     scale: int = NETWORK_SCALE
     """Downsampling of the 640x480 frames (`categories.SCALES`)."""
+    appearance: str = "wide"
+    """Which randomisation of `pcrgn.sim.appearance.APPEARANCES` the randomised scenes get."""
 
     def __post_init__(self) -> None:
+        from pcrgn.sim.appearance import APPEARANCES
+
         min_area(self.scale)  # checks the scale
+        if self.appearance not in APPEARANCES:
+            raise ValueError(f"unknown appearance {self.appearance!r}; known: {', '.join(APPEARANCES)}")
         if self.views is not None and not 1 <= self.views < coco.MAX_VIEWS:
             raise ValueError(f"views per scene must be in [1, {coco.MAX_VIEWS}), got {self.views}")
 
@@ -76,6 +82,10 @@ class CollectConfig:
 
     def randomize_for(self, seed: int) -> bool:
         return seed in SPLITS["train"] if self.randomize is None else bool(self.randomize)
+
+    def appearance_for(self, seed: int) -> str | None:
+        """The randomisation's name for scene `seed`, None when it renders as the benchmark does."""
+        return self.appearance if self.randomize_for(seed) else None
 
 
 # ----- rendering --------------------------------------------------------------------------------
@@ -93,10 +103,11 @@ def iter_scene_views(
     world=None,
     indices: Iterable[int] | None = None,
     scale: int = NETWORK_SCALE,
+    appearance: str = "wide",
 ) -> Iterator[SegView]:
     """Render the views of scene `seed` (view indices 0..views-1, or `indices`), one at a time,
-    downsampled by `scale`."""
-    from pcrgn.sim.appearance import randomized
+    downsampled by `scale`; randomised views with the named `appearance`."""
+    from pcrgn.sim.appearance import APPEARANCES, randomized
     from pcrgn.sim.world import World
 
     world = world or World()
@@ -106,7 +117,7 @@ def iter_scene_views(
     for spec in specs:
         if randomize:
             rng = np.random.default_rng([seed, spec.index, _APPEARANCE_TAG])
-            with randomized(world.scene, rng):
+            with randomized(world.scene, rng, APPEARANCES[appearance]):
                 frame = _capture(world, spec)
         else:
             frame = _capture(world, spec)
@@ -151,6 +162,7 @@ def _shard_header(seed: int, config: CollectConfig) -> dict:
         "views": config.views_for(seed),
         "randomize": config.randomize_for(seed),
         "scale": config.scale,
+        "appearance": config.appearance_for(seed),
     }
 
 
@@ -171,7 +183,10 @@ def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
     start = time.perf_counter()
     header = _shard_header(seed, config)
     images, annotations = [], []
-    for view in iter_scene_views(seed, header["views"], header["randomize"], _WORLD, scale=config.scale):
+    views = iter_scene_views(
+        seed, header["views"], header["randomize"], _WORLD, scale=config.scale, appearance=config.appearance
+    )
+    for view in views:
         Image.fromarray(view.image).save(out / view.entry["file_name"])
         images.append(view.entry)
         annotations.extend(view.annotations)
@@ -186,12 +201,19 @@ def _finished(out: Path, seed: int, config: CollectConfig) -> bool:
     path = shard_path(out, seed)
     if not path.exists():
         return False
-    shard = json.loads(path.read_text())
+    shard = _with_legacy_appearance(json.loads(path.read_text()))
     header = _shard_header(seed, config)
     found = {key: shard.get(key) for key in header}
     if found != header:
         raise ValueError(f"{path} was collected with {found}, not {header}: use another --out or delete the shard")
     return True
+
+
+def _with_legacy_appearance(shard: dict) -> dict:
+    """Shards written before `CollectConfig.appearance` existed were randomised the "wide" way."""
+    if "appearance" not in shard:
+        shard = {**shard, "appearance": "wide" if shard.get("randomize") else None}
+    return shard
 
 
 def merge(out: Path) -> dict:
@@ -200,11 +222,11 @@ def merge(out: Path) -> dict:
     images, annotations, info = [], [], {"scenes": []}
     scales = set()
     for path in sorted((out / "shards").glob("*.json"), key=lambda p: int(p.stem)):
-        shard = json.loads(path.read_text())
+        shard = _with_legacy_appearance(json.loads(path.read_text()))
         scales.add(shard["scale"])
         images.extend(shard["images"])
         annotations.extend(shard["annotations"])
-        info["scenes"].append({k: shard[k] for k in ("scene_seed", "views", "randomize", "seconds")})
+        info["scenes"].append({k: shard[k] for k in ("scene_seed", "views", "randomize", "appearance", "seconds")})
     if len(scales) > 1:
         raise ValueError(f"{out}/shards mixes collection scales {sorted(scales)}: one data set has one scale")
     scale = scales.pop() if scales else NETWORK_SCALE
