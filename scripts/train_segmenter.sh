@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Rebuild the shipped segmenter from nothing: collect its data sets, train it, export it into the
 # package (weights, ONNX graph, manifests). Resumable at every step: rerun after an interruption.
-# Each command runs on one core (--workers 1, --threads 1); on an idle 2-core machine raise them.
+# Each command runs on one core (--workers 1, --threads 1) except the last schedule, which ran with
+# --threads 2 on an idle machine (the thread count can change a run's floating-point sums).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data="${DATA:-data}"
@@ -23,9 +24,14 @@ pcrgn seg collect --split train --scale 1 --out "$data/seg_train_full" --workers
 pcrgn seg collect --split val --scale 1 --out "$data/seg_val_full" --workers "${WORKERS:-1}"
 pcrgn seg train --data "$data/seg_train_full" --val "$data/seg_val_full" --out "${run}_full" --steps 4000 \
   --batch-size 8 --lr 1e-3 --seed 4 --eval-every 1000 --init "${run}_cont2/best.pt" --threads "${THREADS:-1}"
-# A fifth schedule of the same recipe from the fourth's best; shipped with an 8-bit graph (the
-# default backend where its val mask AP is within 0.01 of the float graph's and it is faster).
+# A fifth schedule of the same recipe from the fourth's best.
 pcrgn seg train --data "$data/seg_train_full" --val "$data/seg_val_full" --out "${run}_full2" --steps 6000 \
   --batch-size 8 --lr 1e-3 --seed 5 --eval-every 1000 --init "${run}_full/best.pt" --threads "${THREADS:-1}"
-pcrgn seg export --weights "${run}_full2/best.pt" --val "$data/seg_val_full" --input-size 640x480 \
+# The shipped weights: a schedule from the fifth's best on the same views re-rendered with the
+# objects' colours randomised less (--appearance mild), exported with an 8-bit graph (the default
+# backend where its val mask AP is within 0.01 of the float graph's and it is faster).
+pcrgn seg collect --split train --scale 1 --appearance mild --out "$data/seg_train_mild" --workers "${WORKERS:-1}"
+pcrgn seg train --data "$data/seg_train_mild" --val "$data/seg_val_full" --out "${run}_mild" --steps 4000 \
+  --batch-size 8 --lr 1e-3 --seed 7 --eval-every 1000 --init "${run}_full2/best.pt" --threads "${THREADS:-2}"
+pcrgn seg export --weights "${run}_mild/best.pt" --val "$data/seg_val_full" --input-size 640x480 \
   --camera-inputs head=640x480+320x240,hand=320x240 --int8

@@ -25,10 +25,11 @@ GOLDEN_SCENE, GOLDEN_VIEWS = 64, tuple(range(0, 50, 5))
 """Ten views of the first val scene at 640x480, as the benchmark renders them (no randomisation)."""
 MEAN_IOU_BAR = 0.80
 """Mean, over the object instances of those views, of the best same-category mask IoU (a missed
-instance counts 0). Measured for the shipped weights (the fifth schedule, fine-tuned on 640x480
-frames, head frames in two passes, hand frames at 320x240) over 24 instances: 0.885 on the 8-bit
-graph (23 found, at IoU 0.85-0.97), 0.845 with the mirror image too (`flip`); 0.842 on the float
-graph (22 found), 0.882 with `flip`. The fourth schedule's weights measured 0.845, the third's
+instance counts 0). Measured for the shipped weights (fine-tuned on 640x480 frames whose objects'
+colours were randomised the "mild" way, head frames in two passes, hand frames at 320x240) over
+24 instances: 0.883 on the 8-bit graph (23 found, at IoU 0.80-0.97), 0.887 with the mirror image
+too (`flip`); 0.883 on the float graph, 0.884 with `flip`. The fifth schedule's weights (shipped
+before) measured 0.885, the fourth's 0.845, the third's
 (320x240) 0.73, the second's 0.58, the first's 0.50."""
 
 
