@@ -380,8 +380,12 @@ def seg_train(
     threads: int = typer.Option(2, help="Torch CPU threads."),
     seed: int = typer.Option(0, help="Seed of the initial weights and the batches."),
     init: Path = typer.Option(None, help="Start a new run from these weights (e.g. the shipped segmenter)."),
+    claimed_anchors: int = typer.Option(
+        1, help="Anchors each box claims as positives down to IoU 0.3 (a thin box matches few by 0.5)."
+    ),
 ) -> None:
     """Train the YOLACT-style segmenter; resumable, validated, logged to OUT/log.txt."""
+    from pcrgn.perception.learned.loss import LossConfig
     from pcrgn.perception.learned.model import YolactConfig
     from pcrgn.perception.learned.train import TrainConfig, train
 
@@ -396,6 +400,7 @@ def seg_train(
             threads=threads,
             seed=seed,
             model=model,
+            loss=LossConfig(claimed_anchors=claimed_anchors),
         )
         summary = train(data, val, out, config, init)
     except (ValueError, FileNotFoundError) as error:

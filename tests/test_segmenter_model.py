@@ -72,6 +72,27 @@ def test_match_labels_positive_negative_neutral_and_gives_every_box_an_anchor() 
     assert label.tolist() == [-1, 1]
 
 
+def test_a_thin_box_claims_its_next_best_anchors_down_to_the_floor_but_not_another_box_s() -> None:
+    truth = torch.tensor([[0.1, 0.45, 0.5, 0.55]])  # 0.4 x 0.1: no anchor below overlaps it by 0.4
+    anchors = torch.tensor([[0.3, 0.5, 0.2, 0.2], [0.3, 0.5, 0.24, 0.24], [0.3, 0.5, 0.1, 0.3], [0.8, 0.8, 0.2, 0.2]])
+    # IoUs: a0 0.02 / (0.04 + 0.04 - 0.02) = 1/3; a1 0.024 / (0.04 + 0.0576 - 0.024) = 0.326;
+    # a2 0.01 / (0.04 + 0.03 - 0.01) = 0.167 (under the 0.3 floor); a3 0.
+    _, label = match(truth, anchors)
+    assert label.tolist() == [1, 0, 0, 0]  # only its best anchor
+    _, label = match(truth, anchors, claimed=3)
+    assert label.tolist() == [1, 1, 0, 0]
+    # A second box on a1's corners overlaps a1 by 1 (and a0 by 0.04 / 0.0576 = 0.69): a1 stays its.
+    # The thin box keeps a0, its best anchor, which every box claims. The second box also claims a2:
+    # 0.024 / (0.03 + 0.0576 - 0.024) = 0.377, a negative for it without the claim.
+    both = torch.cat([truth, torch.tensor([[0.18, 0.38, 0.42, 0.62]])])
+    index, label = match(both, anchors, claimed=3)
+    assert label.tolist() == [1, 1, 1, 0] and index[:3].tolist() == [0, 1, 1]
+    _, label = match(both, anchors)
+    assert label.tolist() == [1, 1, 0, 0]
+    with pytest.raises(ValueError, match="at least its best anchor"):
+        match(truth, anchors, claimed=0)
+
+
 def test_fast_nms_suppresses_overlaps_within_a_class_only() -> None:
     boxes = torch.tensor([[0.0, 0.0, 0.2, 0.2], [0.01, 0.0, 0.21, 0.2], [0.5, 0.5, 0.7, 0.7], [0.0, 0.0, 0.2, 0.2]])
     # class 0 scores: box 0 0.9, box 1 0.8 (IoU with box 0 = 0.19*0.2/(0.08-0.038) = 0.905), box 2 0.7

@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 from pcrgn.cli import app
 from pcrgn.perception.learned.collect import CollectConfig, collect, scene_views
+from pcrgn.perception.learned.loss import LossConfig
 from pcrgn.perception.learned.model import YolactConfig
 from pcrgn.perception.learned.postprocess import merge_scales
 from pcrgn.perception.learned.quantize import AP_TOLERANCE, int8_path
@@ -70,6 +71,18 @@ def test_a_run_folder_refuses_another_config(dataset, tmp_path) -> None:
     train(dataset, dataset, tmp_path / "run", tiny(2))
     with pytest.raises(ValueError, match="another config"):
         train(dataset, dataset, tmp_path / "run", tiny(2, lr=1e-2))
+
+
+def test_a_run_records_how_many_anchors_each_box_claims(dataset, tmp_path) -> None:
+    train(dataset, dataset, tmp_path / "run", tiny(2, loss=LossConfig(claimed_anchors=4)))
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["loss"]["claimed_anchors"] == 4 and config["loss"]["claim_floor"] == 0.3
+    with pytest.raises(ValueError, match="another config"):
+        train(dataset, dataset, tmp_path / "run", tiny(2))
+    with pytest.raises(ValueError, match="claimed_anchors"):
+        LossConfig(claimed_anchors=0)
+    with pytest.raises(ValueError, match="claim_floor"):
+        LossConfig(claim_floor=0.6)
 
 
 @pytest.fixture(scope="module")

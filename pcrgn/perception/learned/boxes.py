@@ -59,11 +59,21 @@ def decode(deltas: torch.Tensor, anchors: torch.Tensor) -> torch.Tensor:
 
 
 def match(
-    truth: torch.Tensor, anchors: torch.Tensor, positive: float = 0.5, negative: float = 0.4
+    truth: torch.Tensor,
+    anchors: torch.Tensor,
+    positive: float = 0.5,
+    negative: float = 0.4,
+    claimed: int = 1,
+    claim_floor: float = 0.3,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Assign each anchor a ground-truth box: (A,) index into `truth` and (A,) label, 1 positive,
     0 negative, -1 neutral (IoU between the thresholds). Each box also claims its best anchor,
-    so no box goes unmatched however small."""
+    so no box goes unmatched however small, and its next `claimed - 1` best anchors whose IoU
+    with it is `claim_floor` or more and that overlap no other box more: a long thin box (a
+    screwdriver) overlaps few of the anchors' aspect ratios by `positive`, and would otherwise
+    train its class on one or two anchors."""
+    if claimed < 1:
+        raise ValueError(f"a box claims at least its best anchor, got claimed={claimed}")
     count = len(anchors)
     if len(truth) == 0:
         return torch.zeros(count, dtype=torch.long), torch.zeros(count, dtype=torch.long)
@@ -72,6 +82,10 @@ def match(
     label = torch.full((count,), -1, dtype=torch.long)
     label[best_iou < negative] = 0
     label[best_iou >= positive] = 1
+    if claimed > 1:  # an anchor another box overlaps more stays that box's
+        top_iou, top_anchor = iou.topk(min(claimed, count), dim=1)
+        own = best_truth[top_anchor] == torch.arange(len(truth))[:, None]
+        label[top_anchor[(top_iou >= claim_floor) & own]] = 1
     best_anchor = iou.argmax(dim=1)
     best_truth[best_anchor] = torch.arange(len(truth))
     label[best_anchor] = 1

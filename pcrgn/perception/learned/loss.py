@@ -18,6 +18,9 @@ class LossConfig:
 
     positive_iou: float = 0.5
     negative_iou: float = 0.4
+    claimed_anchors: int = 1
+    """Anchors each box claims as positives whatever their IoU, down to `claim_floor` (`boxes.match`)."""
+    claim_floor: float = 0.3
     crowd_iou: float = 0.7
     """Anchors overlapping an ignored (crowd) instance this much are neither positive nor negative."""
     negatives_per_positive: int = 3
@@ -27,6 +30,12 @@ class LossConfig:
     semantic_weight: float = 1.0
     max_masks: int = 100
     """Positives per image whose mask is trained (a random subset when more)."""
+
+    def __post_init__(self):
+        if self.claimed_anchors < 1:
+            raise ValueError(f"each box claims at least its best anchor, got claimed_anchors={self.claimed_anchors}")
+        if not 0.0 <= self.claim_floor <= self.positive_iou:
+            raise ValueError(f"claim_floor must be in [0, positive_iou], got {self.claim_floor}")
 
 
 @dataclass
@@ -55,7 +64,14 @@ def yolact_loss(
     labels, box_targets, positive_index, positive_truth = [], [], [], []
     for target in targets:
         real = ~target.crowd
-        truth_index, label = match(target.boxes[real], anchors, config.positive_iou, config.negative_iou)
+        truth_index, label = match(
+            target.boxes[real],
+            anchors,
+            config.positive_iou,
+            config.negative_iou,
+            config.claimed_anchors,
+            config.claim_floor,
+        )
         if target.crowd.any():
             crowd_iou = box_iou(centre_to_corners(anchors), target.boxes[target.crowd]).max(dim=1).values
             label[(label == 0) & (crowd_iou > config.crowd_iou)] = -1
