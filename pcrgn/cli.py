@@ -422,6 +422,9 @@ def seg_export(
     int8: bool = typer.Option(
         False, "--int8/--no-int8", help="Also an 8-bit graph, calibrated and scored on the --val views."
     ),
+    score_threshold: float = typer.Option(
+        None, help="The runtime bar of these weights' detections, chosen on val (default 0.3), recorded with them."
+    ),
 ) -> None:
     """Ship weights: the checked .pt, its ONNX graph(s), and a manifest with the fastest backend that agrees."""
     import sys
@@ -436,7 +439,7 @@ def seg_export(
         sample = images[:: max(len(images) // 20, 1)][:20]
         cameras = None if camera_inputs is None else _camera_inputs(camera_inputs)
         command = "pcrgn " + " ".join(sys.argv[1:])
-        result = export(weights, out, sample, command, size, cameras, views if int8 else None)
+        result = export(weights, out, sample, command, size, cameras, views if int8 else None, score_threshold)
     except (WeightsError, FileNotFoundError, ValueError) as error:
         raise typer.BadParameter(str(error)) from None
     typer.echo(

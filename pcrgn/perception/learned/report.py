@@ -17,7 +17,7 @@ from pcrgn.perception.learned.categories import FRAME_SIZE, NETWORK_SCALE, OBJEC
 from pcrgn.perception.learned.coco import decode_mask
 from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
 from pcrgn.perception.learned.model import Yolact
-from pcrgn.perception.learned.postprocess import AP_POSTPROCESS
+from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, PostprocessConfig
 from pcrgn.perception.learned.quantize import AP_TOLERANCE, calibration_picks, int8_path, quantize
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx, graph_path
 from pcrgn.perception.learned.weights import SHIPPED, load_weights, manifest_path, save_weights, write_manifest
@@ -113,6 +113,7 @@ def export(
     input_size: tuple[int, int] | None = None,
     camera_inputs: dict[str, list[tuple[int, int]]] | None = None,
     int8_views: tuple[list, list[dict], list[dict]] | None = None,
+    score_threshold: float | None = None,
 ) -> dict:
     """Copy `weights` to `out`/segmenter.pt with its ONNX graph; time torch against ONNX Runtime on
     `images` in one run and record the faster backend (ONNX Runtime only if the outputs agree).
@@ -121,7 +122,9 @@ def export(
     inputs of some cameras, one or two passes each (`LearnedSegmenter(inputs=)`), recorded with
     the weights. `int8_views`: (images, entries, annotations) of val views to calibrate and score
     an 8-bit graph on (`quantize.py`); it becomes the default if its mask AP there is within
-    `AP_TOLERANCE` of the float graph's and it is the fastest."""
+    `AP_TOLERANCE` of the float graph's and it is the fastest. `score_threshold`: the runtime bar
+    of these weights' detections, recorded with them (`LearnedSegmenter` runs at it; by default
+    `PostprocessConfig`'s): weights trained another way can score their detections higher."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     model, info = load_weights(weights)
@@ -130,9 +133,11 @@ def export(
         model = Yolact(trained.config.at_input(*input_size)).eval()
         model.load_state_dict(trained.state_dict())
         info = {**info, "trained_input": [trained.config.input_height, trained.config.input_width]}
-    info = {k: v for k, v in info.items() if k != "inputs"}
+    info = {k: v for k, v in info.items() if k not in ("inputs", "score_threshold")}
     if camera_inputs:
         info["inputs"] = {camera: [list(size) for size in sizes] for camera, sizes in camera_inputs.items()}
+    if score_threshold is not None:
+        info["score_threshold"] = PostprocessConfig(score_threshold=score_threshold).score_threshold  # checked
     target = out / SHIPPED.name
     graph = target.with_suffix(".onnx")
     for shipped in (target, graph, int8_path(target)):  # the old manifests describe the old files

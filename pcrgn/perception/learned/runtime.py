@@ -110,7 +110,7 @@ class LearnedSegmenter(Segmenter):
         self,
         weights: Path | None = None,
         backend: str = "auto",
-        postprocess: PostprocessConfig = PostprocessConfig(),
+        postprocess: PostprocessConfig | None = None,
         threads: int = 1,
         flip: bool = False,
         inputs: dict[str, list[tuple[int, int]]] | None = None,
@@ -118,8 +118,10 @@ class LearnedSegmenter(Segmenter):
         """`weights`: a weights file (default: the shipped one). `backend`: torch, onnxruntime, or
         onnxruntime-int8 (the 8-bit graph of `pcrgn seg export --int8`), or auto (the one `pcrgn seg
         export` chose for these weights, else ONNX Runtime when an ONNX graph sits beside them).
-        `threads`: CPU threads for inference (1 leaves the other core to the simulator). `flip`:
-        merge the detections of the frame and of its mirror image. `inputs`: for a camera, the
+        `postprocess`: the detections' thresholds; by default `PostprocessConfig`'s, at the runtime
+        bar the weights record if they do (`pcrgn seg export --score-threshold`). `threads`: CPU
+        threads for inference (1 leaves the other core to the simulator). `flip`: merge the
+        detections of the frame and of its mirror image. `inputs`: for a camera, the
         network's inputs (height, width), one or two (a fine pass, then a coarse one); by default
         the weights' own (`pcrgn seg export --camera-inputs`), and the configured input for any
         camera not named."""
@@ -127,6 +129,9 @@ class LearnedSegmenter(Segmenter):
             raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
         self.weights = Path(weights) if weights is not None else SHIPPED
         self.model, self.info = load_weights(self.weights)
+        bar = self.info.get("score_threshold")
+        if postprocess is None:
+            postprocess = PostprocessConfig() if bar is None else PostprocessConfig(score_threshold=float(bar))
         self.postprocess = postprocess
         self.flip = flip
         self.name = "learned+flip" if flip else "learned"
