@@ -27,11 +27,17 @@ pcrgn seg train --data "$data/seg_train_full" --val "$data/seg_val_full" --out "
 # A fifth schedule of the same recipe from the fourth's best.
 pcrgn seg train --data "$data/seg_train_full" --val "$data/seg_val_full" --out "${run}_full2" --steps 6000 \
   --batch-size 8 --lr 1e-3 --seed 5 --eval-every 1000 --init "${run}_full/best.pt" --threads "${THREADS:-1}"
-# The shipped weights: a schedule from the fifth's best on the same views re-rendered with the
-# objects' colours randomised less (--appearance mild), exported with an 8-bit graph (the default
-# backend where its val mask AP is within 0.01 of the float graph's and it is faster).
+# A schedule from the fifth's best on the same views re-rendered with the objects' colours
+# randomised less (--appearance mild).
 pcrgn seg collect --split train --scale 1 --appearance mild --out "$data/seg_train_mild" --workers "${WORKERS:-1}"
 pcrgn seg train --data "$data/seg_train_mild" --val "$data/seg_val_full" --out "${run}_mild" --steps 4000 \
   --batch-size 8 --lr 1e-3 --seed 7 --eval-every 1000 --init "${run}_full2/best.pt" --threads "${THREADS:-2}"
-pcrgn seg export --weights "${run}_mild/best.pt" --val "$data/seg_val_full" --input-size 640x480 \
-  --camera-inputs head=640x480+320x240,hand=320x240 --int8
+# The shipped weights: a schedule from that one's best on the same set, each box claiming up to 4
+# anchors (thin boxes match few by IoU 0.5), exported with an 8-bit graph (the default backend where
+# its val mask AP is within 0.01 of the float graph's and it is the fastest) and the runtime bar 0.4
+# chosen on val (its detections score higher than the weights' before).
+pcrgn seg train --data "$data/seg_train_mild" --val "$data/seg_val_full" --out "${run}_claimed4" --steps 4000 \
+  --batch-size 8 --lr 1e-3 --seed 9 --eval-every 1000 --init "${run}_mild/best.pt" --claimed-anchors 4 \
+  --threads "${THREADS:-2}"
+pcrgn seg export --weights "${run}_claimed4/best.pt" --val "$data/seg_val_full" --input-size 640x480 \
+  --camera-inputs head=640x480+320x240,hand=320x240 --int8 --score-threshold 0.4

@@ -26,10 +26,11 @@ GOLDEN_SCENE, GOLDEN_VIEWS = 64, tuple(range(0, 50, 5))
 MEAN_IOU_BAR = 0.80
 """Mean, over the object instances of those views, of the best same-category mask IoU (a missed
 instance counts 0). Measured for the shipped weights (fine-tuned on 640x480 frames whose objects'
-colours were randomised the "mild" way, head frames in two passes, hand frames at 320x240) over
-24 instances: 0.883 on the 8-bit graph (23 found, at IoU 0.80-0.97), 0.887 with the mirror image
-too (`flip`); 0.883 on the float graph, 0.884 with `flip`. The fifth schedule's weights (shipped
-before) measured 0.885, the fourth's 0.845, the third's
+colours were randomised the "mild" way, each thin box claiming up to 4 anchors, head frames in two
+passes, hand frames at 320x240, at their runtime bar 0.4) over 24 instances: 0.886 on the 8-bit
+graph (23 found, at IoU 0.78-0.98), 0.885 with the mirror image too (`flip`); 0.889 on the float
+graph, 0.889 with `flip`. The mild schedule's weights (shipped before) measured 0.882 (0.883 on
+the machine they were shipped from), the fifth schedule's 0.885, the fourth's 0.845, the third's
 (320x240) 0.73, the second's 0.58, the first's 0.50."""
 
 

@@ -1,0 +1,181 @@
+"""Why the thin tools score low: the val views' object instances and the tools' detections, per export.
+
+Writes `thin_tools.json` beside this file. For each `--export` (a `pcrgn seg export` folder, its
+default backend), every val view's detections down to the AP bar (0.05) are scored four ways:
+- `instances`: for each object instance, the best-overlapping detection of its own category has
+  mask IoU 0.5 or more (`right`), else one of another category does (`wrong_class`), else none
+  (`missed`);
+- `tool_detections`: the screwdriver and scissors detections at the runtime bar (0.3), by what
+  their mask lies on (IoU 0.5 with an instance of their category: `true`; IoU 0.3 or more with
+  another object instance: that instance's category; otherwise `background`);
+- `cross_class`: COCO mask AP with the lower-scoring of two object detections of different
+  categories whose masks overlap by IoU above 0.5 dropped, or its score halved, against none;
+- `bars`: at each candidate runtime bar, the precision, recall and F1 of the object detections
+  (each, best score first, true if it overlaps a still unmatched instance of its category by mask
+  IoU 0.5 or more), the measure the runtime bar is chosen by.
+Run from the repository root:
+
+    python benchmarks/studies/segmenter_val_full/thin_tools.py --val data/seg_val_full \\
+        --export mild=runs/export_mild --export claimed4=pcrgn/perception/learned/shipped
+
+(`runs/export_mild`: the weights shipped before, `pcrgn/perception/learned/shipped/` of commit
+4eceec3.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import torch
+from pycocotools import mask as coco_mask
+
+from pcrgn.perception.learned.categories import OBJECT_IDS, SEG_CATEGORIES
+from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
+from pcrgn.perception.learned.postprocess import AP_POSTPROCESS
+from pcrgn.perception.learned.report import collected_views
+from pcrgn.perception.learned.runtime import LearnedSegmenter
+
+TOOLS = ("screwdriver", "scissors")
+RUNTIME_BAR = 0.3
+BARS = (0.2, 0.3, 0.4, 0.5, 0.6)
+
+
+def instance_outcomes(found: list[dict], truth: list[dict], outcomes: dict[str, Counter]) -> None:
+    """Count each object instance of one view as right, wrong_class or missed."""
+    for annotation in truth:
+        if annotation["iscrowd"] or annotation["category_id"] not in OBJECT_IDS:
+            continue
+        ious = overlaps(found, [annotation])[:, 0] if found else np.zeros(0)
+        own = [i for i, p in enumerate(found) if p["category_id"] == annotation["category_id"]]
+        best_own = max((ious[i] for i in own), default=0.0)
+        kind = "right" if best_own >= 0.5 else ("wrong_class" if ious.size and ious.max() >= 0.5 else "missed")
+        outcomes[SEG_CATEGORIES[annotation["category_id"] - 1]][kind] += 1
+
+
+def tool_landings(found: list[dict], truth: list[dict], landings: dict[str, Counter]) -> None:
+    """Count each tool detection at the runtime bar by what its mask lies on."""
+    objects = [a for a in truth if a["category_id"] in OBJECT_IDS]
+    for p in found:
+        name = SEG_CATEGORIES[p["category_id"] - 1]
+        if name not in TOOLS or p["score"] < RUNTIME_BAR:
+            continue
+        ious = overlaps([p], objects)[0] if objects else np.zeros(0)
+        best = int(np.argmax(ious)) if ious.size else -1
+        if best >= 0 and ious[best] >= 0.5 and objects[best]["category_id"] == p["category_id"]:
+            where = "true"
+        elif best >= 0 and ious[best] >= 0.3:
+            where = SEG_CATEGORIES[objects[best]["category_id"] - 1]
+        else:
+            where = "background"
+        landings[name][where] += 1
+
+
+def overlaps(predictions: list[dict], annotations: list[dict]) -> np.ndarray:
+    """(P, A) mask IoU of predictions and annotations (RLE both)."""
+    truth = [a["segmentation"] for a in annotations]
+    return np.asarray(coco_mask.iou([p["segmentation"] for p in predictions], truth, [0] * len(truth)))
+
+
+def bar_counts(found: list[dict], truth: list[dict], counts: dict[float, Counter]) -> None:
+    """Count one view's true and false object detections at each of `BARS`, and its instances."""
+    objects = [a for a in truth if a["category_id"] in OBJECT_IDS and not a["iscrowd"]]
+    ranked = sorted((p for p in found if p["category_id"] in OBJECT_IDS), key=lambda p: -p["score"])
+    ious = overlaps(ranked, objects) if ranked and objects else np.zeros((len(ranked), len(objects)))
+    for bar in BARS:
+        unmatched = set(range(len(objects)))
+        for i, p in enumerate(ranked):
+            if p["score"] < bar:
+                break
+            own = [j for j in unmatched if objects[j]["category_id"] == p["category_id"] and ious[i, j] >= 0.5]
+            if own:
+                unmatched.discard(max(own, key=lambda j: ious[i, j]))
+            counts[bar]["true" if own else "false"] += 1
+        counts[bar]["instances"] += len(objects)
+
+
+def precision_recall(counts: Counter) -> dict:
+    detections = counts["true"] + counts["false"]
+    precision, recall = counts["true"] / max(detections, 1), counts["true"] / max(counts["instances"], 1)
+    f1 = 2 * precision * recall / max(precision + recall, 1e-9)
+    return {"precision": round(precision, 3), "recall": round(recall, 3), "f1": round(f1, 3), "detections": detections}
+
+
+def cross_class(predictions: dict[int, list[dict]], factor: float) -> list[dict]:
+    """The detections with each object detection that overlaps a higher-scoring one of another
+    object category by mask IoU above 0.5 scaled by `factor` (0: dropped)."""
+    out = []
+    for found in predictions.values():
+        objects = [p for p in found if p["category_id"] in OBJECT_IDS]
+        ious = overlaps(objects, objects) if objects else None
+        for i, p in enumerate(objects):
+            beaten = any(
+                q["score"] > p["score"] and q["category_id"] != p["category_id"] and ious[i, j] > 0.5
+                for j, q in enumerate(objects)
+            )
+            if not beaten:
+                out.append(p)
+            elif factor > 0:
+                out.append({**p, "score": p["score"] * factor})
+    return out
+
+
+def study(segmenter: LearnedSegmenter, images, entries, annotations) -> dict:
+    by_image = {e["id"]: [] for e in entries}
+    for a in annotations:
+        by_image[a["image_id"]].append(a)
+    predictions: dict[int, list[dict]] = {}
+    outcomes = {n: Counter() for n in SEG_CATEGORIES[: len(OBJECT_IDS)]}
+    landings = {n: Counter() for n in TOOLS}
+    counts = {bar: Counter() for bar in BARS}
+    for image, entry in zip(images, entries):
+        found = detections_to_coco(entry["id"], segmenter.instances(image, entry["camera"]))
+        predictions[entry["id"]] = found
+        instance_outcomes(found, by_image[entry["id"]], outcomes)
+        tool_landings(found, by_image[entry["id"]], landings)
+        bar_counts(found, by_image[entry["id"]], counts)
+    everything = [p for found in predictions.values() for p in found]
+    plain = mask_ap(entries, annotations, [dict(p) for p in everything])
+    variants = {"none": plain}
+    for name, factor in (("dropped", 0.0), ("halved", 0.5)):
+        variants[name] = mask_ap(entries, annotations, [dict(p) for p in cross_class(predictions, factor)])
+    return {
+        "objects": {k: round(plain[k], 4) for k in ("ap", "ap50", "ap75")},
+        "per_category": {n: {k: round(v, 3) for k, v in c.items()} for n, c in plain["per_category"].items()},
+        "instances": {n: dict(c) for n, c in outcomes.items()},
+        "tool_detections": {n: dict(c.most_common()) for n, c in landings.items()},
+        "bars": {str(bar): precision_recall(c) for bar, c in counts.items()},
+        "cross_class": {
+            name: {
+                "ap": round(r["ap"], 4),
+                "ap50": round(r["ap50"], 4),
+                **{f"{t}_ap50": round(r["per_category"][t]["ap50"], 3) for t in TOOLS},
+            }
+            for name, r in variants.items()
+        },
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--val", type=Path, required=True, help="val views collected with --scale 1")
+    parser.add_argument("--export", action="append", required=True, help="NAME=FOLDER of a `pcrgn seg export`")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    images, entries, annotations = collected_views(args.val)
+    results = {}
+    for named in args.export:
+        name, folder = named.split("=", 1)
+        segmenter = LearnedSegmenter(Path(folder) / "segmenter.pt", postprocess=AP_POSTPROCESS)
+        results[name] = {"backend": segmenter.backend, **study(segmenter, images, entries, annotations)}
+        print(name, {k: results[name][k] for k in ("objects", "cross_class", "bars")}, flush=True)
+    out = Path(__file__).with_suffix(".json")
+    out.write_text(json.dumps({"val": str(args.val), "views": len(images), "exports": results}, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
