@@ -44,30 +44,27 @@ RUNTIME_BAR = 0.3
 BARS = (0.2, 0.3, 0.4, 0.5, 0.6)
 
 
-def instance_outcomes(found: list[dict], truth: list[dict], outcomes: dict[str, Counter]) -> None:
-    """Count each object instance of one view as right, wrong_class or missed."""
-    for annotation in truth:
-        if annotation["iscrowd"] or annotation["category_id"] not in OBJECT_IDS:
+def instance_outcomes(found: list[dict], objects: list[dict], ious: np.ndarray, outcomes: dict[str, Counter]) -> None:
+    """Count each object instance of one view as right, wrong_class or missed (`ious`: found x objects)."""
+    for j, annotation in enumerate(objects):
+        if annotation["iscrowd"]:
             continue
-        ious = overlaps(found, [annotation])[:, 0] if found else np.zeros(0)
         own = [i for i, p in enumerate(found) if p["category_id"] == annotation["category_id"]]
-        best_own = max((ious[i] for i in own), default=0.0)
-        kind = "right" if best_own >= 0.5 else ("wrong_class" if ious.size and ious.max() >= 0.5 else "missed")
+        best_own = max((ious[i, j] for i in own), default=0.0)
+        kind = "right" if best_own >= 0.5 else ("wrong_class" if found and ious[:, j].max() >= 0.5 else "missed")
         outcomes[SEG_CATEGORIES[annotation["category_id"] - 1]][kind] += 1
 
 
-def tool_landings(found: list[dict], truth: list[dict], landings: dict[str, Counter]) -> None:
-    """Count each tool detection at the runtime bar by what its mask lies on."""
-    objects = [a for a in truth if a["category_id"] in OBJECT_IDS]
-    for p in found:
+def tool_landings(found: list[dict], objects: list[dict], ious: np.ndarray, landings: dict[str, Counter]) -> None:
+    """Count each tool detection at the runtime bar by what its mask lies on (`ious`: found x objects)."""
+    for i, p in enumerate(found):
         name = SEG_CATEGORIES[p["category_id"] - 1]
         if name not in TOOLS or p["score"] < RUNTIME_BAR:
             continue
-        ious = overlaps([p], objects)[0] if objects else np.zeros(0)
-        best = int(np.argmax(ious)) if ious.size else -1
-        if best >= 0 and ious[best] >= 0.5 and objects[best]["category_id"] == p["category_id"]:
+        best = int(np.argmax(ious[i])) if objects else -1
+        if best >= 0 and ious[i, best] >= 0.5 and objects[best]["category_id"] == p["category_id"]:
             where = "true"
-        elif best >= 0 and ious[best] >= 0.3:
+        elif best >= 0 and ious[i, best] >= 0.3:
             where = SEG_CATEGORIES[objects[best]["category_id"] - 1]
         else:
             where = "background"
@@ -76,25 +73,29 @@ def tool_landings(found: list[dict], truth: list[dict], landings: dict[str, Coun
 
 def overlaps(predictions: list[dict], annotations: list[dict]) -> np.ndarray:
     """(P, A) mask IoU of predictions and annotations (RLE both)."""
+    if not predictions or not annotations:
+        return np.zeros((len(predictions), len(annotations)))
     truth = [a["segmentation"] for a in annotations]
     return np.asarray(coco_mask.iou([p["segmentation"] for p in predictions], truth, [0] * len(truth)))
 
 
-def bar_counts(found: list[dict], truth: list[dict], counts: dict[float, Counter]) -> None:
-    """Count one view's true and false object detections at each of `BARS`, and its instances."""
-    objects = [a for a in truth if a["category_id"] in OBJECT_IDS and not a["iscrowd"]]
-    ranked = sorted((p for p in found if p["category_id"] in OBJECT_IDS), key=lambda p: -p["score"])
-    ious = overlaps(ranked, objects) if ranked and objects else np.zeros((len(ranked), len(objects)))
+def bar_counts(found: list[dict], objects: list[dict], ious: np.ndarray, counts: dict[float, Counter]) -> None:
+    """Count one view's true and false object detections at each of `BARS`, and its instances
+    (`ious`: found x objects)."""
+    real = [j for j, a in enumerate(objects) if not a["iscrowd"]]
+    ranked = [i for i, p in enumerate(found) if p["category_id"] in OBJECT_IDS]
+    ranked.sort(key=lambda i: -found[i]["score"])
     for bar in BARS:
-        unmatched = set(range(len(objects)))
-        for i, p in enumerate(ranked):
+        unmatched = set(real)
+        for i in ranked:
+            p = found[i]
             if p["score"] < bar:
                 break
             own = [j for j in unmatched if objects[j]["category_id"] == p["category_id"] and ious[i, j] >= 0.5]
             if own:
                 unmatched.discard(max(own, key=lambda j: ious[i, j]))
             counts[bar]["true" if own else "false"] += 1
-        counts[bar]["instances"] += len(objects)
+        counts[bar]["instances"] += len(real)
 
 
 def precision_recall(counts: Counter) -> dict:
@@ -110,7 +111,7 @@ def cross_class(predictions: dict[int, list[dict]], factor: float) -> list[dict]
     out = []
     for found in predictions.values():
         objects = [p for p in found if p["category_id"] in OBJECT_IDS]
-        ious = overlaps(objects, objects) if objects else None
+        ious = overlaps(objects, objects)
         for i, p in enumerate(objects):
             beaten = any(
                 q["score"] > p["score"] and q["category_id"] != p["category_id"] and ious[i, j] > 0.5
@@ -134,9 +135,11 @@ def study(segmenter: LearnedSegmenter, images, entries, annotations) -> dict:
     for image, entry in zip(images, entries):
         found = detections_to_coco(entry["id"], segmenter.instances(image, entry["camera"]))
         predictions[entry["id"]] = found
-        instance_outcomes(found, by_image[entry["id"]], outcomes)
-        tool_landings(found, by_image[entry["id"]], landings)
-        bar_counts(found, by_image[entry["id"]], counts)
+        objects = [a for a in by_image[entry["id"]] if a["category_id"] in OBJECT_IDS]
+        ious = overlaps(found, objects)  # one matrix a view serves the three counts
+        instance_outcomes(found, objects, ious, outcomes)
+        tool_landings(found, objects, ious, landings)
+        bar_counts(found, objects, ious, counts)
     everything = [p for found in predictions.values() for p in found]
     plain = mask_ap(entries, annotations, [dict(p) for p in everything])
     variants = {"none": plain}
