@@ -455,6 +455,76 @@ def seg_export(
     typer.echo(f"default backend: {result['backend']}; wrote {out}")
 
 
+@seg_app.command("verifier")
+def seg_verifier(
+    data: Path = typer.Option(..., help="Collected training set (pcrgn seg collect --split train)."),
+    val: Path = typer.Option(..., help="Collected validation set (pcrgn seg collect --split val)."),
+    out: Path = typer.Option(..., help="Run folder: the harvested crops, config, log, checkpoints, best.pt; resumed."),
+    weights: Path = typer.Option(None, help="The segmenter whose detections are harvested (default: the shipped one)."),
+    steps: int = typer.Option(3000, help="Optimiser steps in all."),
+    width: int = typer.Option(32, help="Channels of the verifier's first convolution."),
+    threads: int = typer.Option(2, help="Torch CPU threads."),
+    seed: int = typer.Option(0, help="Seed of the initial weights, the batches and the crops' jitter."),
+) -> None:
+    """Train the second look: harvest crops of the segmenter's detections (once, kept in OUT), then the verifier."""
+    import torch
+
+    from pcrgn.perception.learned.crops import harvest
+    from pcrgn.perception.learned.postprocess import AP_POSTPROCESS
+    from pcrgn.perception.learned.runtime import LearnedSegmenter
+    from pcrgn.perception.learned.verifier import VerifierConfig, VerifierTrainConfig, train_verifier
+    from pcrgn.perception.learned.weights import WeightsError
+
+    try:
+        config = VerifierTrainConfig(steps=steps, threads=threads, seed=seed, model=VerifierConfig(width=width))
+        segmenter = None
+        for name, folder in (("train", data), ("val", val)):
+            crops = out / f"crops_{name}.npz"
+            if not crops.is_file():
+                torch.set_num_threads(1)  # the segmenter's post-processing runs fastest on one
+                segmenter = segmenter or LearnedSegmenter(weights, postprocess=AP_POSTPROCESS, verifier=False)
+                counts = harvest(folder, crops, segmenter, seed=seed)
+                typer.echo(f"{name}: {counts['crops']} crops of {counts['views']} views; wrote {crops}")
+        summary = train_verifier(out / "crops_train.npz", out / "crops_val.npz", out, config)
+    except (WeightsError, ValueError, FileNotFoundError) as error:
+        raise typer.BadParameter(str(error)) from None
+    typer.echo(
+        f"best val accuracy on the detections' crops {summary['best_val_detection_accuracy']:.3f} "
+        f"after {summary['steps']} steps; wrote {out}"
+    )
+
+
+@seg_app.command("ship-verifier")
+def seg_ship_verifier(
+    weights: Path = typer.Option(..., help="Trained verifier (a run's best.pt)."),
+    out: Path = typer.Option(Path("pcrgn/perception/learned/shipped"), help="Folder of the segmenter it serves."),
+    alpha: float = typer.Option(0.5, help="Weight of the verifier's probability in a detection's fused score."),
+    relabel: bool = typer.Option(
+        True, "--relabel/--no-relabel", help="Take the verifier's category where it prefers one."
+    ),
+    prefilter: float = typer.Option(1.0, help="Read detections down to this fraction of the runtime bar."),
+) -> None:
+    """Put a verifier beside a segmenter (OUT/verifier.pt and its manifest) with its fusion, chosen on val."""
+    from dataclasses import asdict
+
+    from pcrgn.perception.learned.verifier import Fusion, load_verifier, save_verifier
+    from pcrgn.perception.learned.weights import WeightsError, write_manifest
+
+    try:
+        fusion = Fusion(alpha=alpha, relabel=relabel, prefilter=prefilter)
+        model, info = load_verifier(weights)
+    except (WeightsError, ValueError) as error:
+        raise typer.BadParameter(str(error)) from None
+    target = out / "verifier.pt"
+    save_verifier(target, model, {**info, "fusion": asdict(fusion)})
+    command = (
+        f"pcrgn seg ship-verifier --weights {weights} --out {out} --alpha {alpha} "
+        f"--{'' if relabel else 'no-'}relabel --prefilter {prefilter}"
+    )
+    write_manifest(target, {"command": command, "fusion": asdict(fusion)})
+    typer.echo(f"wrote {target} (fusion {asdict(fusion)})")
+
+
 @seg_app.command("eval")
 def seg_eval(
     split: str = typer.Option(None, help="Render this split's views: train | val | test."),
@@ -467,6 +537,9 @@ def seg_eval(
     flip: bool = typer.Option(False, "--flip/--no-flip", help="Merge each view's detections with its mirror image's."),
     scale: int = typer.Option(
         None, help="Render views at 640x480 (1) or 320x240 (2); default: the segmenter's input resolution."
+    ),
+    verifier: bool = typer.Option(
+        True, "--verifier/--no-verifier", help="The second look, where a verifier.pt lies beside the weights."
     ),
 ) -> None:
     """COCO mask AP of the learned segmenter over the object categories, per category, and its latency."""
@@ -484,12 +557,12 @@ def seg_eval(
     if picture is not None:
         writable_file(picture, "--picture")
     try:
-        checked = LearnedSegmenter(weights, backend=backend)  # a bad weights file fails before any rendering
+        checked = LearnedSegmenter(weights, backend=backend, verifier=verifier)  # bad weights fail before rendering
         if scale is None:
             scale = FRAME_SIZE[1] // checked.input_size[1]
         images, entries, annotations = collected_views(data) if data is not None else rendered_views(scenes, scale)
         result = evaluate_segmenter(
-            weights, backend, images, entries, annotations, scenes[0] if scenes else None, flip=flip
+            weights, backend, images, entries, annotations, scenes[0] if scenes else None, flip, verifier
         )
     except (WeightsError, ValueError, FileNotFoundError) as error:
         raise typer.BadParameter(str(error)) from None
@@ -497,7 +570,8 @@ def seg_eval(
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2))
     picture = picture or out.with_suffix(".png")
-    save_predictions(picture, LearnedSegmenter(weights, backend=backend, flip=flip), images, entries, annotations)
+    shown = LearnedSegmenter(weights, backend=backend, flip=flip, verifier=verifier)
+    save_predictions(picture, shown, images, entries, annotations)
     typer.echo(
         f"mask AP {result['ap']:.3f}  AP50 {result['ap50']:.3f}  AP75 {result['ap75']:.3f} "
         f"over {result['images']} views{' (with their mirror images)' if flip else ''}; "

@@ -8,21 +8,23 @@ from functools import cache
 from pcrgn.perception.segmenter import GroundTruthSegmenter, Segmenter
 
 
-def _learned(flip: bool) -> Callable[[], Segmenter]:
+def _learned(flip: bool = False, verifier: bool = True) -> Callable[[], Segmenter]:
     def make() -> Segmenter:
         from pcrgn.perception.learned.runtime import LearnedSegmenter
 
-        return LearnedSegmenter(flip=flip)
+        return LearnedSegmenter(flip=flip, verifier=verifier)
 
     return make
 
 
 SEGMENTERS: dict[str, Callable[[], Segmenter]] = {
     "ground-truth": GroundTruthSegmenter,
-    "learned": _learned(flip=False),
+    "learned": _learned(),
     "learned+flip": _learned(flip=True),
+    "learned-no-verifier": _learned(verifier=False),
 }
-"""`learned+flip` also runs the network on each frame's mirror image and merges the two."""
+"""`learned+flip` also runs the network on each frame's mirror image and merges the two;
+`learned-no-verifier` leaves out the second look at each detection (`learned/verifier.py`)."""
 
 
 def check_segmenter(name: str) -> str:

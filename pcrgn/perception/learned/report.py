@@ -146,7 +146,10 @@ def export(
     save_weights(target, model, info)
     export_onnx(model, graph)
     write_manifest(graph)
-    on_torch, on_onnx = LearnedSegmenter(target, backend="torch"), LearnedSegmenter(target, backend="onnxruntime")
+    on_torch, on_onnx = (
+        LearnedSegmenter(target, backend="torch", verifier=False),
+        LearnedSegmenter(target, backend="onnxruntime", verifier=False),
+    )
     torch_ms, onnx_ms = frame_latency(on_torch, images), frame_latency(on_onnx, images)
     agree, difference = backends_agree(on_torch, on_onnx, agent_frames(images[:8]))
     timing = {"torch_ms": round(torch_ms, 1), "onnxruntime_ms": round(onnx_ms, 1), "max_output_difference": difference}
@@ -154,7 +157,7 @@ def export(
     extra = {}
     if int8_views is not None:
         extra["int8"] = _export_int8(target, int8_views)
-        int8_ms = frame_latency(LearnedSegmenter(target, backend="onnxruntime-int8"), images)
+        int8_ms = frame_latency(LearnedSegmenter(target, backend="onnxruntime-int8", verifier=False), images)
         timing["onnxruntime-int8_ms"] = round(int8_ms, 1)
         if agree and extra["int8"]["agree"]:
             speeds["onnxruntime-int8"] = int8_ms
@@ -167,7 +170,7 @@ def _export_int8(target: Path, views: tuple[list, list[dict], list[dict]]) -> di
     """Write and check the 8-bit graph of the float graph beside `target`: calibrated on a seeded
     sample of `views` at each camera's inputs, then both graphs scored on all of them."""
     images, entries, annotations = views
-    on_float = LearnedSegmenter(target, backend="onnxruntime", postprocess=AP_POSTPROCESS)
+    on_float = LearnedSegmenter(target, backend="onnxruntime", postprocess=AP_POSTPROCESS, verifier=False)
     picks = calibration_picks(len(images))
     inputs = [
         on_float.network_input(frame, size)
@@ -175,7 +178,7 @@ def _export_int8(target: Path, views: tuple[list, list[dict], list[dict]]) -> di
         for size in on_float.inputs_for(entries[i]["camera"])
     ]
     write_manifest(quantize(target.with_suffix(".onnx"), int8_path(target), inputs))
-    on_int8 = LearnedSegmenter(target, backend="onnxruntime-int8", postprocess=AP_POSTPROCESS)
+    on_int8 = LearnedSegmenter(target, backend="onnxruntime-int8", postprocess=AP_POSTPROCESS, verifier=False)
     float_ap = score_views(on_float, images, entries, annotations)["ap"]
     int8_ap = score_views(on_int8, images, entries, annotations)["ap"]
     return {
@@ -233,18 +236,26 @@ def _overlay(image: np.ndarray, masks: list[np.ndarray], alpha: float = 0.55) ->
 
 
 def evaluate_segmenter(
-    weights: Path | None, backend: str, images, entries, annotations, render_seed: int | None, flip: bool = False
+    weights: Path | None,
+    backend: str,
+    images,
+    entries,
+    annotations,
+    render_seed: int | None,
+    flip: bool = False,
+    verifier: bool = True,
 ) -> dict:
     """Everything `pcrgn seg eval` writes: AP terms, per category, latency of both backends beside the
-    renderer's frame time from the same run, and the run's settings (`flip`: `LearnedSegmenter`'s)."""
+    renderer's frame time from the same run, and the run's settings (`flip`, `verifier`:
+    `LearnedSegmenter`'s)."""
     torch.set_num_threads(1)
-    segmenter = LearnedSegmenter(weights, backend=backend, postprocess=AP_POSTPROCESS, flip=flip)
+    segmenter = LearnedSegmenter(weights, backend=backend, postprocess=AP_POSTPROCESS, flip=flip, verifier=verifier)
     result = score_views(segmenter, images, entries, annotations)
     sample = images[:: max(len(images) // 20, 1)][:20]
     latency = {"frame": f"{FRAME_SIZE[1]}x{FRAME_SIZE[0]}", "threads": 1}
     graphs = ("onnxruntime", "onnxruntime-int8")
     backends = ["torch"] + [name for name in graphs if graph_path(segmenter.weights, name).is_file()]
-    timed = {name: LearnedSegmenter(weights, backend=name, flip=flip) for name in backends}
+    timed = {name: LearnedSegmenter(weights, backend=name, flip=flip, verifier=verifier) for name in backends}
     for name, timed_segmenter in timed.items():
         latency[f"{name}_ms"] = round(frame_latency(timed_segmenter, sample), 1)
     if "hand" in segmenter.inputs:  # hand frames run the network at their own inputs
@@ -259,5 +270,6 @@ def evaluate_segmenter(
         "weights": str(segmenter.weights),
         "backend": segmenter.backend,
         "flip": flip,
+        "verifier": segmenter.verifier is not None,
         "latency": latency,
     }

@@ -7,7 +7,8 @@ two passes: a full-resolution pass and a half-resolution one, each detection tak
 that sees it best (`postprocess.merge_scales`). With `flip`, the network also runs on the
 mirrored frame and the two views' detections are merged (`postprocess.merge_mirrored`):
 test-time augmentation, twice the network time for a higher mask AP. ONNX Runtime can run the
-float graph or its 8-bit one (`quantize.py`).
+float graph or its 8-bit one (`quantize.py`). A verifier beside the weights (`verifier.py`) reads
+every object detection again in a full-resolution crop and rescores or relabels it.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from pcrgn.perception.learned.postprocess import (
     mirrored,
 )
 from pcrgn.perception.learned.quantize import int8_path
+from pcrgn.perception.learned.verifier import Fusion, load_verifier, reread
 from pcrgn.perception.learned.weights import SHIPPED, WeightsError, check_manifest, load_weights
 from pcrgn.perception.segmenter import Detection, Segmenter
 
@@ -114,6 +116,7 @@ class LearnedSegmenter(Segmenter):
         threads: int = 1,
         flip: bool = False,
         inputs: dict[str, list[tuple[int, int]]] | None = None,
+        verifier: Path | bool = True,
     ):
         """`weights`: a weights file (default: the shipped one). `backend`: torch, onnxruntime, or
         onnxruntime-int8 (the 8-bit graph of `pcrgn seg export --int8`), or auto (the one `pcrgn seg
@@ -124,7 +127,9 @@ class LearnedSegmenter(Segmenter):
         detections of the frame and of its mirror image. `inputs`: for a camera, the
         network's inputs (height, width), one or two (a fine pass, then a coarse one); by default
         the weights' own (`pcrgn seg export --camera-inputs`), and the configured input for any
-        camera not named."""
+        camera not named. `verifier`: the second look (`verifier.py`) at every object detection:
+        True for the `verifier.pt` beside the weights where there is one, a verifier file, or False
+        for none."""
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
         self.weights = Path(weights) if weights is not None else SHIPPED
@@ -160,6 +165,15 @@ class LearnedSegmenter(Segmenter):
                 f"ONNX graph {self._run.path} takes {fixed[1]}x{fixed[0]} images only, and these weights name other "
                 "inputs for some cameras: export it again with `pcrgn seg export`"
             )
+        self.verifier, self.fusion = None, Fusion()
+        if verifier is True:
+            beside = self.weights.with_name("verifier.pt")
+            chosen = beside if beside.is_file() else None
+        else:
+            chosen = verifier or None
+        if chosen is not None:
+            self.verifier, verifier_info = load_verifier(Path(chosen))
+            self.fusion = Fusion(**verifier_info.get("fusion", {}))
         self._anchors = {self.input_size: self.model.anchors}
         self.seconds: list[float] = []
         """Wall time of each `detect` or `candidates` call (network and post-processing)."""
@@ -195,7 +209,7 @@ class LearnedSegmenter(Segmenter):
 
     def instances(self, rgb: np.ndarray, camera: str = "head") -> Instances:
         """Detections in an image as `outputs` takes it; masks and boxes at the image's own resolution."""
-        return self._instances(self._outputs(rgb, camera), rgb.shape[:2], self.postprocess)
+        return self._instances(rgb, self._outputs(rgb, camera), self.postprocess)
 
     def _outputs(self, rgb: np.ndarray, camera: str) -> list[tuple[tuple[int, int], list[dict[str, torch.Tensor]]]]:
         """Per pass of the camera: the input size and the network's outputs for the image, and with
@@ -208,10 +222,17 @@ class LearnedSegmenter(Segmenter):
         return passes
 
     def _instances(
-        self, passes: list[tuple[tuple[int, int], list[dict]]], size, config: PostprocessConfig
+        self, rgb: np.ndarray, passes: list[tuple[tuple[int, int], list[dict]]], config: PostprocessConfig
     ) -> Instances:
+        """The detections of `rgb` from its passes' outputs; with a verifier, those down to
+        `Fusion.prefilter` of the bar read again and kept from the bar on."""
+        bar = config.score_threshold
+        if self.verifier is not None:
+            config = replace(config, score_threshold=bar * self.fusion.prefilter)
+        size = rgb.shape[:2]
         found = [self._pass_instances(network_size, outputs, size, config) for network_size, outputs in passes]
-        return found[0] if len(found) == 1 else merge_scales(found[0], found[1], config)
+        found = found[0] if len(found) == 1 else merge_scales(found[0], found[1], config)
+        return found if self.verifier is None else reread(self.verifier, rgb, found, self.fusion, bar)
 
     def _pass_instances(self, network_size, outputs: list[dict], size, config: PostprocessConfig) -> Instances:
         if network_size not in self._anchors:
@@ -235,7 +256,7 @@ class LearnedSegmenter(Segmenter):
         started = time.perf_counter()
         if self._last is None or self._last[0] is not frame.rgb:
             self._last = (frame.rgb, self._outputs(frame.rgb, frame.camera))
-        found = self._instances(self._last[1], frame.rgb.shape[:2], postprocess)
+        found = self._instances(frame.rgb, self._last[1], postprocess)
         self.seconds.append(time.perf_counter() - started)
         return [
             Detection(SEG_CATEGORIES[int(c)], m, float(s)) for c, s, m in zip(found.classes, found.scores, found.masks)
