@@ -503,6 +503,9 @@ def seg_ship_verifier(
         True, "--relabel/--no-relabel", help="Take the verifier's category where it prefers one."
     ),
     prefilter: float = typer.Option(1.0, help="Read detections down to this fraction of the runtime bar."),
+    score_threshold: float = typer.Option(
+        None, help="The runtime bar of the fused scores, chosen on val (default: the segmenter's own)."
+    ),
 ) -> None:
     """Put a verifier beside a segmenter (OUT/verifier.pt and its manifest) with its fusion, chosen on val."""
     from dataclasses import asdict
@@ -511,7 +514,7 @@ def seg_ship_verifier(
     from pcrgn.perception.learned.weights import WeightsError, write_manifest
 
     try:
-        fusion = Fusion(alpha=alpha, relabel=relabel, prefilter=prefilter)
+        fusion = Fusion(alpha=alpha, relabel=relabel, prefilter=prefilter, score_threshold=score_threshold)
         model, info = load_verifier(weights)
     except (WeightsError, ValueError) as error:
         raise typer.BadParameter(str(error)) from None
@@ -520,6 +523,7 @@ def seg_ship_verifier(
     command = (
         f"pcrgn seg ship-verifier --weights {weights} --out {out} --alpha {alpha} "
         f"--{'' if relabel else 'no-'}relabel --prefilter {prefilter}"
+        + ("" if score_threshold is None else f" --score-threshold {score_threshold}")
     )
     write_manifest(target, {"command": command, "fusion": asdict(fusion)})
     typer.echo(f"wrote {target} (fusion {asdict(fusion)})")

@@ -132,7 +132,9 @@ def test_the_fusion_worked_by_hand() -> None:
     assert np.allclose(alone.scores, [0.9, 0.8, 0.6, 0.5])
 
 
-@pytest.mark.parametrize("bad", [{"alpha": 1.5}, {"alpha": -0.1}, {"nms_iou": 0.0}, {"prefilter": 0.0}])
+@pytest.mark.parametrize(
+    "bad", [{"alpha": 1.5}, {"alpha": -0.1}, {"nms_iou": 0.0}, {"prefilter": 0.0}, {"score_threshold": 1.0}]
+)
 def test_a_fusion_out_of_range_is_refused(bad: dict) -> None:
     with pytest.raises(ValueError):
         Fusion(**bad)
@@ -276,9 +278,8 @@ def shipped_copy(tmp_path_factory):
             if source.exists():
                 shutil.copy(source, folder / source.name)
     torch.manual_seed(0)
-    save_verifier(
-        folder / "verifier.pt", Verifier(VerifierConfig(width=4)), {"fusion": {"alpha": 0.1, "prefilter": 0.5}}
-    )
+    fusion = {"alpha": 0.1, "prefilter": 0.5, "score_threshold": 0.35}
+    save_verifier(folder / "verifier.pt", Verifier(VerifierConfig(width=4)), {"fusion": fusion})
     return folder
 
 
@@ -288,9 +289,11 @@ def test_the_segmenter_reads_its_detections_again_with_the_verifier_beside_it(sh
     view = next(iter(iter_scene_views(64, 50, randomize=False, indices=(0,), scale=1)))
     weights = shipped_copy / SHIPPED.name
     second = LearnedSegmenter(weights)
-    assert second.verifier is not None and second.fusion == Fusion(alpha=0.1, prefilter=0.5)
-    assert LearnedSegmenter(weights, verifier=False).verifier is None
+    assert second.verifier is not None and second.fusion == Fusion(alpha=0.1, prefilter=0.5, score_threshold=0.35)
+    alone = LearnedSegmenter(weights, verifier=False)
+    assert alone.verifier is None and alone.postprocess.score_threshold == 0.4  # the segmenter's own bar
     bar = second.postprocess.score_threshold
+    assert bar == 0.35  # the fusion's bar, for the fused scores
     plain = LearnedSegmenter(weights, verifier=False, postprocess=PostprocessConfig(score_threshold=bar * 0.5))
     expected = reread(second.verifier, view.image, plain.instances(view.image, "head"), second.fusion, bar)
     found = second.instances(view.image, "head")
@@ -306,7 +309,8 @@ def test_ship_verifier_writes_the_fusion_and_a_manifest(shipped_copy, tmp_path) 
     result = runner.invoke(app, [*args, "--alpha", "0.4", "--no-relabel"])
     assert result.exit_code == 0, result.output
     _, info = load_verifier(tmp_path / "ship" / "verifier.pt")
-    assert info["step"] == 3 and info["fusion"] == {"alpha": 0.4, "relabel": False, "nms_iou": 0.5, "prefilter": 1.0}
+    fusion = {"alpha": 0.4, "relabel": False, "nms_iou": 0.5, "prefilter": 1.0, "score_threshold": None}
+    assert info["step"] == 3 and info["fusion"] == fusion
     manifest = json.loads(manifest_path(tmp_path / "ship" / "verifier.pt").read_text())
     assert "pcrgn seg ship-verifier" in manifest["command"] and manifest["fusion"]["alpha"] == 0.4
     refused = runner.invoke(app, [*args, "--alpha", "2"])

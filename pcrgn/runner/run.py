@@ -83,12 +83,16 @@ class EvalConfig:
 def shipped_weights() -> dict[str, str | None]:
     """The SHA-256 (first 16 hex digits, from the manifests) of the shipped segmenter and grasp
     detector weights, and the segmenter's default backend (float or 8-bit graphs detect a little
-    differently); None for a file without a manifest."""
+    differently); None for a file without a manifest. `segmenter_verifier` too where a verifier
+    is shipped beside the segmenter (`verifier.py`)."""
     from pcrgn.grasp.learned.weights import SHIPPED as GRASP
+    from pcrgn.perception.learned.verifier import SHIPPED_VERIFIER
     from pcrgn.perception.learned.weights import SHIPPED as SEGMENTER
 
     found = {}
-    for name, path in (("segmenter", SEGMENTER), ("grasp_detector", GRASP)):
+    for name, path in (("segmenter", SEGMENTER), ("grasp_detector", GRASP), ("segmenter_verifier", SHIPPED_VERIFIER)):
+        if name == "segmenter_verifier" and not path.is_file():
+            continue
         manifest = json.loads(manifest_path(path).read_text()) if manifest_path(path).is_file() else {}
         found[name] = manifest["sha256"][:16] if manifest else None
         if name == "segmenter":

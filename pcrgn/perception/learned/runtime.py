@@ -122,7 +122,8 @@ class LearnedSegmenter(Segmenter):
         onnxruntime-int8 (the 8-bit graph of `pcrgn seg export --int8`), or auto (the one `pcrgn seg
         export` chose for these weights, else ONNX Runtime when an ONNX graph sits beside them).
         `postprocess`: the detections' thresholds; by default `PostprocessConfig`'s, at the runtime
-        bar the weights record if they do (`pcrgn seg export --score-threshold`). `threads`: CPU
+        bar of the verifier's fusion, else the one the weights record (`pcrgn seg export
+        --score-threshold`), else 0.3. `threads`: CPU
         threads for inference (1 leaves the other core to the simulator). `flip`: merge the
         detections of the frame and of its mirror image. `inputs`: for a camera, the
         network's inputs (height, width), one or two (a fine pass, then a coarse one); by default
@@ -134,10 +135,6 @@ class LearnedSegmenter(Segmenter):
             raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
         self.weights = Path(weights) if weights is not None else SHIPPED
         self.model, self.info = load_weights(self.weights)
-        bar = self.info.get("score_threshold")
-        if postprocess is None:
-            postprocess = PostprocessConfig() if bar is None else PostprocessConfig(score_threshold=float(bar))
-        self.postprocess = postprocess
         self.flip = flip
         self.name = "learned+flip" if flip else "learned"
         if backend == "auto":  # the backend `pcrgn seg export` chose, else ONNX Runtime if exported
@@ -174,6 +171,10 @@ class LearnedSegmenter(Segmenter):
         if chosen is not None:
             self.verifier, verifier_info = load_verifier(Path(chosen))
             self.fusion = Fusion(**verifier_info.get("fusion", {}))
+        bar = self.info.get("score_threshold") if self.fusion.score_threshold is None else self.fusion.score_threshold
+        if postprocess is None:
+            postprocess = PostprocessConfig() if bar is None else PostprocessConfig(score_threshold=float(bar))
+        self.postprocess = postprocess
         self._anchors = {self.input_size: self.model.anchors}
         self.seconds: list[float] = []
         """Wall time of each `detect` or `candidates` call (network and post-processing)."""

@@ -105,6 +105,9 @@ class Fusion:
     prefilter: float = 1.0
     """The segmenter's detections are read down to this fraction of the runtime bar (the fused
     score may lift one over it)."""
+    score_threshold: float | None = None
+    """The runtime bar of the fused scores, chosen with the fusion on val; None keeps the
+    segmenter's own (`pcrgn seg export --score-threshold`)."""
 
     def __post_init__(self):
         if not 0.0 <= self.alpha <= 1.0:
@@ -113,6 +116,8 @@ class Fusion:
             raise ValueError(f"Fusion.nms_iou must be in (0, 1], got {self.nms_iou}")
         if not 0.0 < self.prefilter <= 1.0:
             raise ValueError(f"Fusion.prefilter must be in (0, 1], got {self.prefilter}")
+        if self.score_threshold is not None and not 0.0 <= self.score_threshold < 1.0:
+            raise ValueError(f"Fusion.score_threshold must be in [0, 1), got {self.score_threshold}")
 
 
 def detection_crops(rgb: np.ndarray, found: Instances) -> tuple[np.ndarray, np.ndarray]:
