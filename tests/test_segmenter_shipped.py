@@ -16,6 +16,7 @@ from pcrgn.perception.learned.collect import iter_scene_views
 from pcrgn.perception.learned.postprocess import mirrored
 from pcrgn.perception.learned.quantize import int8_path
 from pcrgn.perception.learned.runtime import BACKENDS, LearnedSegmenter
+from pcrgn.perception.learned.verifier import SHIPPED_VERIFIER, load_verifier
 from pcrgn.perception.learned.weights import SHIPPED, check_manifest, manifest_path
 from pcrgn.perception.registry import shared_segmenter
 from pcrgn.runner.run import EvalConfig, run_episode
@@ -29,7 +30,8 @@ instance counts 0). Measured for the shipped weights (fine-tuned on 640x480 fram
 colours were randomised the "mild" way, each thin box claiming up to 4 anchors, head frames in two
 passes, hand frames at 320x240, at their runtime bar 0.4) over 24 instances: 0.886 on the 8-bit
 graph (23 found, at IoU 0.78-0.98), 0.885 with the mirror image too (`flip`); 0.889 on the float
-graph, 0.889 with `flip`. The mild schedule's weights (shipped before) measured 0.882 (0.883 on
+graph, 0.889 with `flip`; the same four figures with the shipped verifier (`verifier.py`) and
+its bar 0.3 on the fused scores, and without it. The mild schedule's weights (shipped before) measured 0.882 (0.883 on
 the machine they were shipped from), the fifth schedule's 0.885, the fourth's 0.845, the third's
 (320x240) 0.73, the second's 0.58, the first's 0.50."""
 
@@ -44,6 +46,14 @@ def test_the_shipped_files_match_their_manifests() -> None:
             assert manifest_path(path).is_file(), path
             assert check_manifest(path)["bytes"] == path.stat().st_size
             assert path.stat().st_size < 20_000_000  # the repository's limit per weights file
+
+
+def test_the_shipped_verifier_matches_its_manifest_and_carries_its_fusion() -> None:
+    manifest = json.loads(manifest_path(SHIPPED_VERIFIER).read_text())
+    assert check_manifest(SHIPPED_VERIFIER)["bytes"] == SHIPPED_VERIFIER.stat().st_size < 20_000_000
+    _, info = load_verifier(SHIPPED_VERIFIER)
+    assert info["fusion"] == manifest["fusion"] and "pcrgn seg ship-verifier" in manifest["command"]
+    assert LearnedSegmenter().verifier is not None  # the shipped segmenter runs it
 
 
 @pytest.fixture(scope="module")
