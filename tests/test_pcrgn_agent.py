@@ -73,6 +73,16 @@ def test_a_close_look_confirms_what_it_sees_again_and_rejects_what_it_does_not()
     assert agent._close_look(bowl) is None
 
 
+def test_a_close_look_cannot_reject_what_something_nearer_hides() -> None:
+    """A map apple 1.5 m ahead lies behind the wall at 1 m: none of its 50 points is seen, so a
+    target's look keeps the far views' sighting (its own points); the wall's apple is 0.5 m from
+    it, too far to confirm it."""
+    agent, _ = _agent(_Wall())
+    hidden = _apple((0.0, 0.0, 1.5), key=3)
+    assert agent._close_look(hidden, hidden_stands=True) is hidden.points
+    assert agent._close_look(hidden) is None  # a table's look (the default) rejects what it cannot see
+
+
 def test_ground_truth_masks_are_trusted_without_a_look() -> None:
     agent, client = _agent(GroundTruthSegmenter())
     apple = _apple((5.0, 5.0, 0.5))

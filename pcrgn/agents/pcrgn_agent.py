@@ -11,7 +11,8 @@ another way (another view, another goal) while time remains.
 
 With a learned segmenter, what the map holds may be a false detection seen from afar: before
 declaring arrival at a target or placing at a table, the robot looks straight at it from where
-it stopped, and goes on searching if its category is not seen there again.
+it stopped, and goes on searching if its category is not seen there again (unless something
+nearer hides the target from there).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from pcrgn.grasp.detector import (
 from pcrgn.grasp.normals import estimate_normals
 from pcrgn.grasp.physical import physical_order
 from pcrgn.grasp.registry import DEFAULT_DETECTOR, shared_detector
-from pcrgn.perception.clouds import masked_cloud
+from pcrgn.perception.clouds import masked_cloud, visible_points
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.object_map import ObservedObject
 from pcrgn.perception.pipeline import Perception
@@ -61,6 +62,9 @@ its cloud (m)..."""
 CONFIRM_SCORE = 0.2
 """...at a score of at least this, below the map's own bar (the segmenter's 0.3): from close up,
 the true targets of val episodes scored 0.29-0.86 and the false ones 0-0.18."""
+HIDDEN = 0.2
+"""A close look that sees under this fraction of the object's map points where they fall in its
+frame (the rest lie behind something nearer) cannot tell: the far views' sighting stands."""
 PLACE_TRIES = 8
 """Tables tried or rooms entered at most while placing."""
 HAND_VIEWS = ((0.0, 0.28, 0.16), (1.0, 0.25, 0.16), (-1.0, 0.25, 0.16), (np.pi, 0.25, 0.12))
@@ -165,7 +169,7 @@ class PcrgnAgent(Agent):
         while self.client.time_left() > 60:
             target = self._target(room)
             if target is not None and self._approach(target):
-                if self._close_look(target) is not None:
+                if self._close_look(target, hidden_stands=True) is not None:
                     return target
                 self.rejected.add(target.key)
                 continue
@@ -287,11 +291,14 @@ class PcrgnAgent(Agent):
             self._approach(target)
         return target
 
-    def _close_look(self, obj: ObservedObject) -> np.ndarray | None:
+    def _close_look(self, obj: ObservedObject, hidden_stands: bool = False) -> np.ndarray | None:
         """Does a close look from here see `obj`'s category again, near its cloud? The cloud it
         sees there (its dominant cluster), or None. With ground-truth masks (no false
         detections) `obj`'s own points, without a look; with a learned segmenter, the head looks
-        straight at the object and its candidate detections of that category are tested."""
+        straight at the object and its candidate detections of that category are tested. With
+        `hidden_stands` (a target, not a table: a table's far cloud can hold stray points), when
+        something nearer hides the object from here (`HIDDEN`) the look cannot tell and `obj`'s
+        own points are returned."""
         if self.segmenter.needs_ground_truth:
             return obj.points
         self.client.look(*aim_head(self.client.base_pose(), obj.centroid, self.client.robot))
@@ -302,7 +309,10 @@ class PcrgnAgent(Agent):
                 cloud = masked_cloud(frame, detection.mask & valid)
                 if len(cloud) and obj.tree.query(cloud)[0].min() < CONFIRM_DISTANCE:
                     return cloud[dominant_cluster(cloud)] if len(cloud) >= 30 else cloud
-        return None
+        if not hidden_stands:
+            return None
+        in_frame, seen = visible_points(frame, obj.points)
+        return obj.points if in_frame and seen < HIDDEN * in_frame else None
 
     def _hand_views(self, centre: np.ndarray) -> HandViews:
         """Look at the target at `centre` with the hand camera from several sides (the far one
