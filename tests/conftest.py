@@ -12,6 +12,7 @@ from pcrgn.grasp.labels.driver import PROTOTYPES_FILE
 from pcrgn.grasp.labels.grid import LabelSettings
 from pcrgn.grasp.labels.sharing import choose_prototypes, instances_of, save_prototypes
 from pcrgn.sim.world import World, WorldConfig
+from pcrgn.training import Run
 
 SMALL_CAMERA = Intrinsics.default(320, 240)
 TINY_LABELS = LabelSettings(views=12, angles=2, depths=(0.02,), min_points=4, max_points=4)
@@ -36,3 +37,20 @@ def tiny_grasp_data(tmp_path_factory):
     start = time.perf_counter()
     stats = collect([0], out, config)
     return out, config, stats, time.perf_counter() - start
+
+
+@pytest.fixture
+def interrupt_after_checkpoint(monkeypatch):
+    """Call it with a step: from then on a run's `Run.save` raises KeyboardInterrupt right after it
+    writes that step's checkpoint (a Ctrl-C there); `monkeypatch.undo()` ends it."""
+    save = Run.save
+
+    def arm(step: int) -> None:
+        def save_then_die(self, name, payload):
+            save(self, name, payload)
+            if name == "checkpoint.pt" and payload["state"]["step"] == step:
+                raise KeyboardInterrupt
+
+        monkeypatch.setattr(Run, "save", save_then_die)
+
+    return arm

@@ -19,7 +19,6 @@ from pcrgn.grasp.learned.runtime import LearnedGraspDetector
 from pcrgn.grasp.learned.train import GraspTrainConfig, train
 from pcrgn.grasp.learned.weights import load_weights, save_weights
 from pcrgn.grasp.registry import DETECTORS, make_detector
-from pcrgn.training import Run
 from pcrgn.weights import WeightsError, write_manifest
 from tests.conftest import TINY_LABELS
 
@@ -118,7 +117,9 @@ def tiny_config(**overrides) -> GraspTrainConfig:
     return GraspTrainConfig(**(base | {"model": TINY_NET} | overrides))
 
 
-def test_training_on_the_tiny_set_lowers_the_loss_and_resumes_exactly(tiny_grasp_data, tmp_path, monkeypatch):
+def test_training_on_the_tiny_set_lowers_the_loss_and_resumes_exactly(
+    tiny_grasp_data, tmp_path, monkeypatch, interrupt_after_checkpoint
+):
     data, *_ = tiny_grasp_data
     pieces = GraspPieces(data, seeds=[0])
     assert len(pieces) == 2 and pieces.network_grid() == {"views": 12, "angles": 2, "depths": (0.02,)}
@@ -140,17 +141,10 @@ def test_training_on_the_tiny_set_lowers_the_loss_and_resumes_exactly(tiny_grasp
     assert losses[-1] < 0.7 * losses[0]
     # a run interrupted after its step-8 checkpoint and resumed ends where an uninterrupted one does
     whole = train(data, tmp_path / "whole", tiny_config(), seeds=([0], [0]))
-    save = Run.save
-
-    def save_then_die(self, name, payload):
-        save(self, name, payload)
-        if payload["state"]["step"] == 8:
-            raise KeyboardInterrupt
-
-    monkeypatch.setattr(Run, "save", save_then_die)
+    interrupt_after_checkpoint(8)
     with pytest.raises(KeyboardInterrupt):
         train(data, tmp_path / "cut", tiny_config(), seeds=([0], [0]))
-    monkeypatch.setattr(Run, "save", save)
+    monkeypatch.undo()
     resumed = train(data, tmp_path / "cut", tiny_config(), seeds=([0], [0]))
     assert resumed["steps"] == whole["steps"] == 12
     a = torch.load(tmp_path / "whole" / "checkpoint.pt", weights_only=False)["model"]

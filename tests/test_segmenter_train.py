@@ -18,7 +18,7 @@ from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, PostprocessConf
 from pcrgn.perception.learned.quantize import AP_TOLERANCE, int8_path
 from pcrgn.perception.learned.report import collected_views, export
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
-from pcrgn.perception.learned.train import Run, TrainConfig, train
+from pcrgn.perception.learned.train import TrainConfig, train
 from pcrgn.perception.learned.weights import WeightsError, load_weights, manifest_path, save_weights, write_manifest
 
 SMALL = YolactConfig(width=8, fpn_channels=16, num_prototypes=4)
@@ -45,16 +45,11 @@ def test_training_lowers_the_loss(dataset, tmp_path) -> None:
     assert "step 24/24" in (tmp_path / "run" / "log.txt").read_text()
 
 
-def test_a_resumed_run_ends_in_the_same_state_as_an_uninterrupted_one(dataset, tmp_path, monkeypatch) -> None:
+def test_a_resumed_run_ends_in_the_same_state_as_an_uninterrupted_one(
+    dataset, tmp_path, monkeypatch, interrupt_after_checkpoint
+) -> None:
     train(dataset, dataset, tmp_path / "straight", tiny(4))
-    save = Run.save
-
-    def save_then_die(self, name, payload):  # Ctrl-C right after the checkpoint of step 2
-        save(self, name, payload)
-        if name == "checkpoint.pt" and payload["state"]["step"] == 2:
-            raise KeyboardInterrupt
-
-    monkeypatch.setattr(Run, "save", save_then_die)
+    interrupt_after_checkpoint(2)
     with pytest.raises(KeyboardInterrupt):
         train(dataset, dataset, tmp_path / "resumed", tiny(4))
     monkeypatch.undo()

@@ -43,7 +43,6 @@ from pcrgn.perception.learned.verifier import (
     train_verifier,
 )
 from pcrgn.perception.learned.weights import SHIPPED, WeightsError, manifest_path
-from pcrgn.training import Run
 
 SCISSORS, SCREWDRIVER = SEG_CATEGORIES.index("scissors"), SEG_CATEGORIES.index("screwdriver")
 TABLE = SEG_CATEGORIES.index("table")
@@ -204,16 +203,11 @@ def test_training_lowers_the_loss_and_learns_the_colours(crop_files, tmp_path) -
     assert (tmp_path / "run" / "best.pt").exists() and (tmp_path / "run" / "curves.png").exists()
 
 
-def test_a_resumed_verifier_run_ends_in_the_same_state(crop_files, tmp_path, monkeypatch) -> None:
+def test_a_resumed_verifier_run_ends_in_the_same_state(
+    crop_files, tmp_path, monkeypatch, interrupt_after_checkpoint
+) -> None:
     train_verifier(*crop_files, tmp_path / "straight", tiny(4))
-    save = Run.save
-
-    def save_then_die(self, name, payload):  # Ctrl-C right after the checkpoint of step 2
-        save(self, name, payload)
-        if name == "checkpoint.pt" and payload["state"]["step"] == 2:
-            raise KeyboardInterrupt
-
-    monkeypatch.setattr(Run, "save", save_then_die)
+    interrupt_after_checkpoint(2)
     with pytest.raises(KeyboardInterrupt):
         train_verifier(*crop_files, tmp_path / "resumed", tiny(4))
     monkeypatch.undo()
