@@ -126,8 +126,10 @@ def test_one_frame_runs_the_network_once(golden_views, monkeypatch, flip: bool) 
 
 
 def test_flip_treats_a_frame_and_its_mirror_image_alike(golden_views) -> None:
-    """The merge is symmetric: the mirror image's merged detections, mirrored back, are the frame's."""
-    segmenter = LearnedSegmenter(flip=True)
+    """The merge is symmetric: the mirror image's merged detections, mirrored back, are the frame's.
+    Without the verifier, which reads a mirrored crop a little differently (it learned with flips,
+    but is not built to be mirror-invariant)."""
+    segmenter = LearnedSegmenter(flip=True, verifier=False)
     for view in golden_views[:3]:
         camera = view.entry["camera"]
         found = segmenter.instances(view.image, camera)
