@@ -13,8 +13,8 @@ import torch
 from typer.testing import CliRunner
 
 from pcrgn.cli import app
-from pcrgn.perception.learned.categories import SEG_CATEGORIES
-from pcrgn.perception.learned.coco import encode_mask
+from pcrgn.perception.learned.categories import OBJECT_IDS, SEG_CATEGORIES
+from pcrgn.perception.learned.coco import decode_mask, encode_mask
 from pcrgn.perception.learned.collect import CollectConfig, collect
 from pcrgn.perception.learned.crops import (
     CROP_SIZE,
@@ -224,35 +224,38 @@ def test_a_missing_crop_file_names_the_fix(tmp_path) -> None:
 
 class TruthAndAFalseOne:
     """A stand-in segmenter: every object instance of the view found right, plus one false detection
-    (a 20x20 square in the top-left corner) called a can."""
+    (a 20x20 square in the top-left corner) called a can. It raises KeyboardInterrupt (a Ctrl-C)
+    on call number `die_at`, if given."""
 
-    def __init__(self, folder):
-        _, entries, annotations = collected_views(folder)
+    def __init__(self, folder, die_at: int | None = None):
+        images, entries, annotations = collected_views(folder)
         self.truth = {}
-        for entry in entries:
-            self.truth[entry["file_name"]] = [a for a in annotations if a["image_id"] == entry["id"]]
-        self.order = [e["file_name"] for e in entries]
-        self.calls = 0
+        for image, entry in zip(images, entries):
+            self.truth[image.tobytes()] = [a for a in annotations if a["image_id"] == entry["id"]]
+        self.calls, self.die_at = 0, die_at
 
     def instances(self, image, camera):
-        from pcrgn.perception.learned.categories import OBJECT_IDS
-        from pcrgn.perception.learned.coco import decode_mask
-
-        objects = [a for a in self.truth[self.order[self.calls]] if a["category_id"] in OBJECT_IDS and not a["iscrowd"]]
         self.calls += 1
+        if self.calls == self.die_at:
+            raise KeyboardInterrupt
+        objects = [a for a in self.truth[image.tobytes()] if a["category_id"] in OBJECT_IDS and not a["iscrowd"]]
         masks = [decode_mask(a["segmentation"]).astype(bool) for a in objects] + [square(image.shape[:2], 0, 0, 20)]
         classes = [a["category_id"] - 1 for a in objects] + [2]
         boxes = np.zeros((len(masks), 4), np.float32)
         return Instances(boxes, np.array(classes), np.full(len(masks), 0.7, np.float32), np.stack(masks))
 
 
-def test_the_harvest_labels_true_and_false_detections(tmp_path) -> None:
-    collect([0], tmp_path / "views", CollectConfig(views=2, scale=1))
-    _, _, annotations = collected_views(tmp_path / "views")
-    from pcrgn.perception.learned.categories import OBJECT_IDS
+@pytest.fixture(scope="module")
+def two_views(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("views")
+    collect([0], folder, CollectConfig(views=2, scale=1))
+    return folder
 
+
+def test_the_harvest_labels_true_and_false_detections(two_views, tmp_path) -> None:
+    _, _, annotations = collected_views(two_views)
     objects = [a for a in annotations if a["category_id"] in OBJECT_IDS and not a["iscrowd"]]
-    counts = harvest(tmp_path / "views", tmp_path / "crops.npz", TruthAndAFalseOne(tmp_path / "views"), progress=False)
+    counts = harvest(two_views, tmp_path / "crops.npz", TruthAndAFalseOne(two_views), progress=False)
     data = load_crops(tmp_path / "crops.npz")
     truth, found = data["sources"] == 0, data["sources"] == 1
     assert counts == {"views": 2, "crops": len(data["labels"]), "from_detections": int(found.sum())}
@@ -261,6 +264,19 @@ def test_the_harvest_labels_true_and_false_detections(tmp_path) -> None:
     assert np.all(data["scores"][truth] == 1.0) and np.allclose(data["scores"][found], 0.7)
     assert (data["labels"][found] == NOT_OBJECT).sum() >= 1  # the corner square lies on no object
     assert data["crops"].shape[1:] == (4, CROP_SIZE, CROP_SIZE)
+    assert not (tmp_path / "crops.parts").exists()  # the parts go once the whole is written
+
+
+def test_an_interrupted_harvest_resumes_to_what_an_uninterrupted_one_writes(two_views, tmp_path) -> None:
+    harvest(two_views, tmp_path / "whole.npz", TruthAndAFalseOne(two_views), progress=False, part_views=1)
+    with pytest.raises(KeyboardInterrupt):  # after the first view's part
+        harvest(two_views, tmp_path / "cut.npz", TruthAndAFalseOne(two_views, die_at=2), progress=False, part_views=1)
+    assert [p.name for p in (tmp_path / "cut.parts").iterdir()] == ["000000.npz"]
+    again = TruthAndAFalseOne(two_views)
+    harvest(two_views, tmp_path / "cut.npz", again, progress=False, part_views=1)
+    assert again.calls == 1  # the saved part was not harvested again
+    whole, cut = load_crops(tmp_path / "whole.npz"), load_crops(tmp_path / "cut.npz")
+    assert all(np.array_equal(whole[k], cut[k]) for k in whole)  # the ground-truth jitter included
 
 
 @pytest.fixture(scope="module")

@@ -14,6 +14,8 @@ window jittered, so every category has clean examples besides the network's.
 
 from __future__ import annotations
 
+import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -107,10 +109,14 @@ def view_samples(
     return samples
 
 
-def harvest(folder: Path, out: Path, segmenter, seed: int = 0, progress: bool = True) -> dict:
+def harvest(folder: Path, out: Path, segmenter, seed: int = 0, progress: bool = True, part_views: int = 500) -> dict:
     """Crops of every view of a collected `folder`: its ground-truth object instances and the
     segmenter's object detections (at COCO's low bar), labelled; written to `out` (.npz) with
-    `crops` (N, 4, S, S) uint8, `labels`, `sources` and the detections' `scores`. Returns counts."""
+    `crops` (N, 4, S, S) uint8, `labels`, `sources` and the detections' `scores`. Returns counts.
+
+    Resumable: every `part_views` views are saved in `<out>.parts/` with the jitter's random state
+    after them, so a harvest interrupted and run again skips the parts it has and writes exactly
+    what an uninterrupted one writes."""
     from pcrgn.parallel import job_progress
     from pcrgn.perception.learned.evaluate import detections_to_coco
     from pcrgn.perception.learned.report import collected_views
@@ -119,22 +125,46 @@ def harvest(folder: Path, out: Path, segmenter, seed: int = 0, progress: bool = 
     by_image: dict[int, list[dict]] = {e["id"]: [] for e in entries}
     for a in annotations:
         by_image[a["image_id"]].append(a)
+    out = Path(out)
+    parts = out.with_name(out.stem + ".parts")
+    parts.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
-    samples = []
+    arrays: list[dict[str, np.ndarray]] = []
     with job_progress("crops", "{task.fields[crops]} crops") as bar:
         task = bar.add_task("views", total=len(images), crops=0, visible=progress)
-        for image, entry in zip(images, entries):
-            found = detections_to_coco(entry["id"], segmenter.instances(image, entry["camera"]))
-            samples += view_samples(image, found, by_image[entry["id"]], rng)
-            bar.update(task, advance=1, crops=len(samples))
-    crops, labels, sources, scores = zip(*samples) if samples else ((), (), (), ())
-    out = Path(out)
+        for start in range(0, len(images), part_views):
+            part = parts / f"{start:06d}.npz"
+            if not part.is_file():
+                samples = []
+                for image, entry in zip(images[start : start + part_views], entries[start : start + part_views]):
+                    found = detections_to_coco(entry["id"], segmenter.instances(image, entry["camera"]))
+                    samples += view_samples(image, found, by_image[entry["id"]], rng)
+                _save_samples(part, samples, json.dumps(rng.bit_generator.state))
+            with np.load(part) as data:
+                arrays.append({k: data[k] for k in data.files})
+            rng.bit_generator.state = json.loads(str(arrays[-1].pop("rng_state")))
+            bar.update(
+                task, advance=len(images[start : start + part_views]), crops=sum(len(a["labels"]) for a in arrays)
+            )
+    merged = {k: np.concatenate([a[k] for a in arrays]) for k in _arrays([])} if arrays else _arrays([])
     out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(
-        out,
-        crops=np.stack(crops) if crops else np.zeros((0, 4, CROP_SIZE, CROP_SIZE), np.uint8),
-        labels=np.asarray(labels, dtype=np.int64),
-        sources=np.asarray(sources, dtype=np.int64),
-        scores=np.asarray(scores, dtype=np.float32),
-    )
-    return {"views": len(images), "crops": len(crops), "from_detections": int(sum(sources))}
+    np.savez_compressed(out, **merged)
+    shutil.rmtree(parts)
+    return {"views": len(images), "crops": len(merged["labels"]), "from_detections": int(merged["sources"].sum())}
+
+
+def _arrays(samples: list[tuple[np.ndarray, int, int, float]]) -> dict[str, np.ndarray]:
+    crops, labels, sources, scores = zip(*samples) if samples else ((), (), (), ())
+    return {
+        "crops": np.stack(crops) if crops else np.zeros((0, 4, CROP_SIZE, CROP_SIZE), np.uint8),
+        "labels": np.asarray(labels, dtype=np.int64),
+        "sources": np.asarray(sources, dtype=np.int64),
+        "scores": np.asarray(scores, dtype=np.float32),
+    }
+
+
+def _save_samples(path: Path, samples: list, rng_state: str) -> None:
+    """One part of a harvest, written atomically, with the random state after it."""
+    tmp = path.with_name(f".{path.stem}.tmp.npz")
+    np.savez_compressed(tmp, **_arrays(samples), rng_state=np.asarray(rng_state))
+    tmp.replace(path)
