@@ -510,7 +510,7 @@ def seg_ship_verifier(
     """Put a verifier beside a segmenter (OUT/verifier.pt and its manifest) with its fusion, chosen on val."""
     from dataclasses import asdict
 
-    from pcrgn.perception.learned.verifier import Fusion, load_verifier, save_verifier
+    from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, load_verifier, save_verifier
     from pcrgn.perception.learned.weights import WeightsError, write_manifest
 
     try:
@@ -518,7 +518,7 @@ def seg_ship_verifier(
         model, info = load_verifier(weights)
     except (WeightsError, ValueError) as error:
         raise typer.BadParameter(str(error)) from None
-    target = out / "verifier.pt"
+    target = out / VERIFIER_FILE
     save_verifier(target, model, {**info, "fusion": asdict(fusion)})
     command = (
         f"pcrgn seg ship-verifier --weights {weights} --out {out} --alpha {alpha} "

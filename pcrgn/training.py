@@ -16,6 +16,13 @@ from pathlib import Path
 import torch
 
 
+def require_counts(config, names: tuple[str, ...]) -> None:
+    """A run config's check: ValueError naming the first of its fields `names` that is under 1."""
+    for name in names:
+        if getattr(config, name) < 1:
+            raise ValueError(f"{type(config).__name__}.{name} must be at least 1, got {getattr(config, name)}")
+
+
 def cosine_rate(peak: float, warmup: int, steps: int, step: int) -> float:
     """A linear warm-up to `peak` over `warmup` steps, then a cosine decay to 5% of it at `steps`."""
     if step < warmup:

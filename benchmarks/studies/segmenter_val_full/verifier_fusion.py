@@ -29,17 +29,13 @@ from pcrgn.perception.learned.categories import OBJECT_IDS
 from pcrgn.perception.learned.coco import encode_mask
 from pcrgn.perception.learned.crops import LABELS, NOT_OBJECT, detection_label
 from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
-from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, Instances
+from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, Instances, subset
 from pcrgn.perception.learned.report import collected_views
 from pcrgn.perception.learned.runtime import LearnedSegmenter
 from pcrgn.perception.learned.verifier import Fusion, detection_crops, fuse, load_verifier, probabilities
 
 FUSIONS = [Fusion(alpha=a, relabel=r) for a in (0.3, 0.5, 0.7) for r in (True, False)]
 PREFILTERS = (1.0, 0.5)
-
-
-def subset(found: Instances, keep: np.ndarray) -> Instances:
-    return Instances(found.boxes[keep], found.classes[keep], found.scores[keep], found.masks[keep])
 
 
 def objects_by_image(entries, annotations) -> dict[int, list[dict]]:

@@ -27,7 +27,7 @@ from pcrgn.grasp.learned.loss import LOSS_TERMS, grasp_loss
 from pcrgn.grasp.learned.model import GraspNetConfig, GraspNetwork
 from pcrgn.grasp.learned.weights import load_weights, save_weights
 from pcrgn.sim.splits import split_seeds
-from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, plot_curves, start_state
+from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, plot_curves, require_counts, start_state
 
 VAL_TERMS = {"top1": "top-1 label score", "top10": "top-10 mean", "head_top1": "top-1, head view only"}
 
@@ -55,9 +55,9 @@ class GraspTrainConfig:
     model: GraspNetConfig = field(default_factory=GraspNetConfig)
 
     def __post_init__(self):
-        for name in ("steps", "batch_size", "checkpoint_every", "eval_every", "val_limit", "log_every", "threads"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"GraspTrainConfig.{name} must be at least 1, got {getattr(self, name)}")
+        require_counts(
+            self, ("steps", "batch_size", "checkpoint_every", "eval_every", "val_limit", "log_every", "threads")
+        )
         if self.lr <= 0 or self.warmup < 0 or not 0 <= self.head_share <= 1:
             raise ValueError("lr must be positive, warmup non-negative and head_share in [0, 1]")
         if self.label not in LABEL_KINDS:

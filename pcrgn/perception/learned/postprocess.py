@@ -216,11 +216,11 @@ def merge_scales(fine: Instances, coarse: Instances, config: PostprocessConfig) 
         side = np.maximum(found.boxes[:, 2] - found.boxes[:, 0], found.boxes[:, 3] - found.boxes[:, 1])
         return (found.classes < len(OBJECT_IDS)) & (side < LARGE * width)
 
-    found = _concatenate(_subset(fine, small_object(fine)), _subset(coarse, ~small_object(coarse)))
-    return _subset(found, np.argsort(-found.scores, kind="stable")[: config.max_detections])
+    found = _concatenate(subset(fine, small_object(fine)), subset(coarse, ~small_object(coarse)))
+    return subset(found, np.argsort(-found.scores, kind="stable")[: config.max_detections])
 
 
-def _subset(found: Instances, index: np.ndarray) -> Instances:
+def subset(found: Instances, index: np.ndarray) -> Instances:
     """The detections `index` (a boolean mask or positions) selects, in its order."""
     return Instances(found.boxes[index].reshape(-1, 4), found.classes[index], found.scores[index], found.masks[index])
 

@@ -33,7 +33,7 @@ from pcrgn.perception.learned.postprocess import (
     mirrored,
 )
 from pcrgn.perception.learned.quantize import int8_path
-from pcrgn.perception.learned.verifier import Fusion, load_verifier, reread
+from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, load_verifier, reread
 from pcrgn.perception.learned.weights import SHIPPED, WeightsError, check_manifest, load_weights
 from pcrgn.perception.segmenter import Detection, Segmenter
 
@@ -123,14 +123,13 @@ class LearnedSegmenter(Segmenter):
         export` chose for these weights, else ONNX Runtime when an ONNX graph sits beside them).
         `postprocess`: the detections' thresholds; by default `PostprocessConfig`'s, at the runtime
         bar of the verifier's fusion, else the one the weights record (`pcrgn seg export
-        --score-threshold`), else 0.3. `threads`: CPU
-        threads for inference (1 leaves the other core to the simulator). `flip`: merge the
-        detections of the frame and of its mirror image. `inputs`: for a camera, the
-        network's inputs (height, width), one or two (a fine pass, then a coarse one); by default
-        the weights' own (`pcrgn seg export --camera-inputs`), and the configured input for any
-        camera not named. `verifier`: the second look (`verifier.py`) at every object detection:
-        True for the `verifier.pt` beside the weights where there is one, a verifier file, or False
-        for none."""
+        --score-threshold`), else 0.3. `threads`: CPU threads for inference (1 leaves the other
+        core to the simulator). `flip`: merge the detections of the frame and of its mirror image.
+        `inputs`: for a camera, the network's inputs (height, width), one or two (a fine pass,
+        then a coarse one); by default the weights' own (`pcrgn seg export --camera-inputs`), and
+        the configured input for any camera not named. `verifier`: the second look (`verifier.py`)
+        at every object detection: True for the `verifier.pt` beside the weights where there is
+        one, a verifier file, or False for none."""
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
         self.weights = Path(weights) if weights is not None else SHIPPED
@@ -164,7 +163,7 @@ class LearnedSegmenter(Segmenter):
             )
         self.verifier, self.fusion = None, Fusion()
         if verifier is True:
-            beside = self.weights.with_name("verifier.pt")
+            beside = self.weights.with_name(VERIFIER_FILE)
             chosen = beside if beside.is_file() else None
         else:
             chosen = verifier or None

@@ -21,7 +21,7 @@ from pcrgn.perception.learned.loss import LossConfig, yolact_loss
 from pcrgn.perception.learned.model import Yolact, YolactConfig
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, PostprocessConfig, detect
 from pcrgn.perception.learned.weights import load_weights, save_weights
-from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, start_state
+from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, require_counts, start_state
 from pcrgn.training import plot_curves as curves
 
 LOSS_TERMS = ("classes", "boxes", "masks", "semantic", "total")
@@ -49,9 +49,9 @@ class TrainConfig:
     loss: LossConfig = field(default_factory=LossConfig)
 
     def __post_init__(self):
-        for name in ("steps", "batch_size", "checkpoint_every", "eval_every", "val_limit", "log_every", "threads"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"TrainConfig.{name} must be at least 1, got {getattr(self, name)}")
+        require_counts(
+            self, ("steps", "batch_size", "checkpoint_every", "eval_every", "val_limit", "log_every", "threads")
+        )
         if self.lr <= 0 or self.warmup < 0:
             raise ValueError("lr must be positive and warmup non-negative")
 

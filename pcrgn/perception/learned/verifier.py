@@ -26,13 +26,15 @@ from torch import nn
 from pcrgn.perception.learned.boxes import box_iou
 from pcrgn.perception.learned.categories import OBJECT_IDS
 from pcrgn.perception.learned.crops import CROP_SIZE, LABELS, NOT_OBJECT, crop, mask_extent, window
-from pcrgn.perception.learned.postprocess import Instances
-from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, start_state
+from pcrgn.perception.learned.postprocess import Instances, subset
+from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, require_counts, start_state
 from pcrgn.training import plot_curves as curves
 from pcrgn.weights import WeightsError, load_payload, load_state, save_payload
 
 FORMAT = "pcrgn-verifier-v1"
-SHIPPED_VERIFIER = Path(__file__).parent / "shipped" / "verifier.pt"
+VERIFIER_FILE = "verifier.pt"
+"""The verifier's file name; `LearnedSegmenter` runs the one beside its weights."""
+SHIPPED_VERIFIER = Path(__file__).parent / "shipped" / VERIFIER_FILE
 REBUILD = "see BENCHMARKS.md, 'The second look', for the commands that rebuild it (pcrgn seg verifier)"
 
 
@@ -159,21 +161,15 @@ def fuse(found: Instances, index: np.ndarray, probs: np.ndarray, fusion: Fusion)
     for i in order:
         if not any(classes[k] == classes[i] and ious[i, k] > fusion.nms_iou for k in keep):
             keep.append(int(i))
-    keep_index = np.asarray(keep, dtype=np.int64)
-    return Instances(
-        boxes=found.boxes[keep_index],
-        classes=classes[keep_index],
-        scores=scores[keep_index].astype(found.scores.dtype),
-        masks=found.masks[keep_index],
-    )
+    rescored = Instances(found.boxes, classes, scores.astype(found.scores.dtype), found.masks)
+    return subset(rescored, np.asarray(keep, dtype=np.int64))
 
 
 def reread(model: Verifier, rgb: np.ndarray, found: Instances, fusion: Fusion, bar: float = 0.0) -> Instances:
     """The detections of `rgb` after the second look, those scoring under `bar` dropped."""
     index, crops = detection_crops(rgb, found)
     fused = fuse(found, index, probabilities(model, crops), fusion)
-    good = fused.scores >= bar
-    return Instances(fused.boxes[good], fused.classes[good], fused.scores[good], fused.masks[good])
+    return subset(fused, fused.scores >= bar)
 
 
 # ----- training ---------------------------------------------------------------------------------
@@ -193,9 +189,7 @@ class VerifierTrainConfig:
     model: VerifierConfig = field(default_factory=VerifierConfig)
 
     def __post_init__(self):
-        for name in ("steps", "batch_size", "checkpoint_every", "eval_every", "log_every", "threads"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"VerifierTrainConfig.{name} must be at least 1, got {getattr(self, name)}")
+        require_counts(self, ("steps", "batch_size", "checkpoint_every", "eval_every", "log_every", "threads"))
         if self.lr <= 0 or self.warmup < 0 or not 0.0 <= self.label_smoothing < 1.0:
             raise ValueError("lr must be positive, warmup non-negative and label_smoothing in [0, 1)")
 
