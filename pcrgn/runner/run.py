@@ -89,14 +89,20 @@ def shipped_weights() -> dict[str, str | None]:
     from pcrgn.perception.learned.verifier import SHIPPED_VERIFIER
     from pcrgn.perception.learned.weights import SHIPPED as SEGMENTER
 
-    found = {}
-    for name, path in (("segmenter", SEGMENTER), ("grasp_detector", GRASP), ("segmenter_verifier", SHIPPED_VERIFIER)):
-        if name == "segmenter_verifier" and not path.is_file():
-            continue
-        manifest = json.loads(manifest_path(path).read_text()) if manifest_path(path).is_file() else {}
-        found[name] = manifest["sha256"][:16] if manifest else None
-        if name == "segmenter":
-            found["segmenter_backend"] = manifest.get("backend")
+    def manifest(path) -> dict:
+        return json.loads(manifest_path(path).read_text()) if manifest_path(path).is_file() else {}
+
+    def digest(checked: dict) -> str | None:
+        return checked["sha256"][:16] if checked else None
+
+    segmenter = manifest(SEGMENTER)
+    found = {
+        "segmenter": digest(segmenter),
+        "segmenter_backend": segmenter.get("backend"),
+        "grasp_detector": digest(manifest(GRASP)),
+    }
+    if SHIPPED_VERIFIER.is_file():
+        found["segmenter_verifier"] = digest(manifest(SHIPPED_VERIFIER))
     return found
 
 
