@@ -2,7 +2,8 @@
 
 Writes `input_variants.json` beside this file: for each variant, COCO mask AP / AP50 / AP75 over
 the object categories and AP / AP50 over the furniture categories (and the table alone), every
-view scored at its camera's inputs. Run from the repository root:
+view scored at its camera's inputs, the network alone (a verifier beside the weights is left
+out). Run from the repository root:
 
     python benchmarks/studies/segmenter_val_full/input_variants.py --val data/seg_val_full \\
         --third runs/shipped_third.pt
@@ -61,7 +62,9 @@ def main() -> None:
     }
     results = {}
     for name, (weights, inputs) in variants.items():
-        segmenter = LearnedSegmenter(weights, backend="torch", postprocess=AP_POSTPROCESS, inputs=inputs)
+        segmenter = LearnedSegmenter(
+            weights, backend="torch", postprocess=AP_POSTPROCESS, inputs=inputs, verifier=False
+        )
         results[name] = score(segmenter, images, entries, annotations)
         print(name, results[name], flush=True)
     out = Path(__file__).with_suffix(".json")

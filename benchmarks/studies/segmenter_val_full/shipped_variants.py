@@ -2,7 +2,8 @@
 
 Writes `shipped_variants.json` beside this file. Each `--export` is a folder written by `pcrgn seg
 export` (weights, graphs, manifests); each is scored on every view of `--val` with each backend
-named. Run from the repository root, e.g. the fourth schedule's export against the fifth's:
+named, the network alone (a verifier beside the weights is left out). Run from the repository
+root, e.g. the fourth schedule's export against the fifth's:
 
     python benchmarks/studies/segmenter_val_full/shipped_variants.py --val data/seg_val_full \\
         --export fourth=runs/export_fourth --export fifth=pcrgn/perception/learned/shipped \\
@@ -39,7 +40,7 @@ def main() -> None:
         for backend in args.backends.split(","):
             if backend == "onnxruntime-int8" and not int8_path(weights).is_file():
                 continue
-            segmenter = LearnedSegmenter(weights, backend=backend, postprocess=AP_POSTPROCESS)
+            segmenter = LearnedSegmenter(weights, backend=backend, postprocess=AP_POSTPROCESS, verifier=False)
             results[f"{name}, {backend}"] = score(segmenter, images, entries, annotations)
             print(f"{name}, {backend}: {results[f'{name}, {backend}']}", flush=True)
     out = Path(__file__).with_name("shipped_variants.json")

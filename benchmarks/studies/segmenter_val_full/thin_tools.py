@@ -1,7 +1,8 @@
 """Why the thin tools score low: the val views' object instances and the tools' detections, per export.
 
 Writes `thin_tools.json` beside this file. For each `--export` (a `pcrgn seg export` folder, its
-default backend), every val view's detections down to the AP bar (0.05) are scored four ways:
+default backend, the network alone: a verifier beside the weights is left out), every val view's
+detections down to the AP bar (0.05) are scored four ways:
 - `instances`: for each object instance, the best-overlapping detection of its own category has
   mask IoU 0.5 or more (`right`), else one of another category does (`wrong_class`), else none
   (`missed`);
@@ -172,7 +173,7 @@ def main() -> None:
     results = {}
     for named in args.export:
         name, folder = named.split("=", 1)
-        segmenter = LearnedSegmenter(Path(folder) / "segmenter.pt", postprocess=AP_POSTPROCESS)
+        segmenter = LearnedSegmenter(Path(folder) / "segmenter.pt", postprocess=AP_POSTPROCESS, verifier=False)
         results[name] = {"backend": segmenter.backend, **study(segmenter, images, entries, annotations)}
         print(name, {k: results[name][k] for k in ("objects", "cross_class", "bars")}, flush=True)
     out = Path(__file__).with_suffix(".json")
