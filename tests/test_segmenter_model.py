@@ -288,6 +288,26 @@ def test_network_shapes_and_detection_output() -> None:
     assert np.all(np.isfinite(found[0].boxes)) and np.all(found[0].boxes <= 640)
 
 
+def test_detections_selected_before_their_masks_are_those_selected_after() -> None:
+    torch.manual_seed(1)
+    model = Yolact(SMALL).eval()
+    with torch.no_grad():
+        outputs = model(torch.rand(1, 3, SMALL.input_height, SMALL.input_width))
+    config = PostprocessConfig(score_threshold=0.0, max_detections=30)  # an untrained network scores low
+    everything = detect(outputs, model.anchors, (240, 320), config)[0]
+
+    def left_half(boxes: np.ndarray, classes: np.ndarray) -> np.ndarray:
+        return boxes[:, 0] + boxes[:, 2] < 320.0
+
+    chosen = detect(outputs, model.anchors, (240, 320), config, keep=left_half)[0]
+    expected = left_half(everything.boxes, everything.classes)
+    assert 0 < expected.sum() < len(everything)  # the selection leaves some out
+    assert np.array_equal(chosen.boxes, everything.boxes[expected])
+    assert np.array_equal(chosen.classes, everything.classes[expected])
+    assert np.array_equal(chosen.scores, everything.scores[expected])
+    assert np.array_equal(chosen.masks, everything.masks[expected])
+
+
 def test_a_network_trained_at_one_input_runs_at_another_with_the_same_anchors_in_pixels() -> None:
     trained, shipped = Yolact(SMALL), Yolact(SMALL.at_input(480, 640))
     assert shipped.config.input_height == 480 and shipped.config.anchor_scales[0] == (6.0, 10.0)

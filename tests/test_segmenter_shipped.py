@@ -31,7 +31,9 @@ colours were randomised the "mild" way, each thin box claiming up to 4 anchors, 
 passes, hand frames at 320x240, at their runtime bar 0.4) over 24 instances: 0.886 on the 8-bit
 graph (23 found, at IoU 0.78-0.98), 0.885 with the mirror image too (`flip`); 0.889 on the float
 graph, 0.889 with `flip`; the same four figures with the shipped verifier (`verifier.py`) and
-its bar 0.3 on the fused scores, and without it. The mild schedule's weights (shipped before) measured 0.882 (0.883 on
+its bar 0.3 on the fused scores, and without it. With the head frames' fine pass on the window
+around what their coarse pass sees (`window.py`, the default since): 0.894, 0.883, 0.898 and
+0.898 (23 found in each). The mild schedule's weights (shipped before) measured 0.882 (0.883 on
 the machine they were shipped from), the fifth schedule's 0.885, the fourth's 0.845, the third's
 (320x240) 0.73, the second's 0.58, the first's 0.50."""
 

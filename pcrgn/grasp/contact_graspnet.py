@@ -32,6 +32,7 @@ import torch
 from pcrgn.geometry.grasp_quality import GripperModel
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.grasp.detector import GraspDetector, GraspRequest, feasible
+from pcrgn.threads import torch_threads
 
 CGN_DEPTH = 0.1034
 """m from the Panda hand's base to its contact points along the approach (the package's default)."""
@@ -143,18 +144,13 @@ class ContactGraspNetDetector(GraspDetector):
         """The network on camera-frame points (no features but their positions, as the package
         runs it): hand-base poses (camera frame), confidences and widths of the grasps whose
         contact is a target point."""
-        threads = torch.get_num_threads()
-        torch.set_num_threads(self.threads)
-        try:
-            with torch.no_grad():
-                cloud = torch.as_tensor(points, dtype=torch.float32)
-                batch = torch.zeros(len(cloud), dtype=torch.int64)
-                sampled = self._fps(cloud, batch, ratio=min(1.0, SAMPLED / len(cloud)), random_start=False)
-                _, poses, logits, widths, _, _ = self.network(
-                    cloud[:, 3:], pcd_poses=cloud, batch=batch, idxs=sampled, gripper_depth=CGN_DEPTH
-                )
-        finally:
-            torch.set_num_threads(threads)
+        with torch_threads(self.threads), torch.no_grad():
+            cloud = torch.as_tensor(points, dtype=torch.float32)
+            batch = torch.zeros(len(cloud), dtype=torch.int64)
+            sampled = self._fps(cloud, batch, ratio=min(1.0, SAMPLED / len(cloud)), random_start=False)
+            _, poses, logits, widths, _, _ = self.network(
+                cloud[:, 3:], pcd_poses=cloud, batch=batch, idxs=sampled, gripper_depth=CGN_DEPTH
+            )
         sampled = sampled.numpy()
         mine = on_target[sampled]
         return (

@@ -14,7 +14,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from pcrgn.geometry.grasp_quality import grasp_scores
 from pcrgn.geometry.grasps import GraspSet
@@ -22,6 +21,7 @@ from pcrgn.grasp.detector import GraspDetector, GraspRequest, feasible, observed
 from pcrgn.grasp.learned.data import network_input
 from pcrgn.grasp.learned.decode import decode, network_grid
 from pcrgn.grasp.learned.weights import load_weights
+from pcrgn.threads import torch_threads
 
 MIN_POINTS = 20
 """Fewer target points than this: no grasp (as the analytic detector)."""
@@ -54,12 +54,8 @@ class LearnedGraspDetector(GraspDetector):
         chosen = network_input(request.target, request.scene, self.network.config, rng)
         points = np.concatenate([request.target, request.scene])[chosen]
         centre = points.mean(axis=0)
-        threads = torch.get_num_threads()
-        torch.set_num_threads(self.threads)
-        try:
+        with torch_threads(self.threads):
             decoded = decode(self.network, points - centre, self.grid, self.per_seed)
-        finally:
-            torch.set_num_threads(threads)
         shift = np.eye(4)
         shift[:3, 3] = centre
         grasps = decoded.grasps.transformed(shift)

@@ -193,14 +193,9 @@ class Yolact(nn.Module):
         """(A, 4) anchors of an input of `height` x `width`, sized in pixels as at the configured input
         (a fully convolutional network runs at any size that divides by its strides)."""
         c = self.config
-        with torch.no_grad():
-            training = self.training
-            self.eval()
-            levels = self.fpn(self.backbone(torch.zeros(1, 3, height, width)))
-            self.train(training)
         scale = c.input_height / 240.0
         scales = [tuple(s * scale for s in level) for level in c.anchor_scales]
-        return anchors_for([tuple(p.shape[-2:]) for p in levels], scales, c.aspect_ratios, (height, width))
+        return anchors_for(level_shapes(height, width), scales, c.aspect_ratios, (height, width))
 
     def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]:
         """`images` (B, 3, H, W) float in 0..1. Returns `classes` (B, A, C+1) logits, `boxes` (B, A, 4)
@@ -216,6 +211,16 @@ class Yolact(nn.Module):
         if self.training:
             result["semantic"] = self.semantic(levels[0])
         return result
+
+
+LEVEL_STRIDES = (8, 16, 32, 64)
+"""The strides of P3-P6: each halving is a 3x3 convolution of stride 2 and padding 1 (or a 1x1 shortcut of
+stride 2), which takes n to ceil(n / 2)."""
+
+
+def level_shapes(height: int, width: int) -> list[tuple[int, int]]:
+    """The (h, w) of P3-P6 for an input of `height` x `width`, without running the network."""
+    return [(-(-height // stride), -(-width // stride)) for stride in LEVEL_STRIDES]
 
 
 _MEAN = torch.tensor([0.45, 0.45, 0.45]).view(1, 3, 1, 1)

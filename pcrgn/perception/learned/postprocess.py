@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,9 @@ class PostprocessConfig:
         if self.top_k < 1 or self.max_detections < 1:
             raise ValueError("top_k and max_detections must be at least 1")
 
+
+Selection = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""Which of some detections to keep (a boolean mask), given their (N, 4) pixel boxes and (N,) classes."""
 
 AP_POSTPROCESS = PostprocessConfig(score_threshold=0.05)
 """For COCO AP: keep low-scoring detections too, as COCO evaluation expects (the agent uses 0.3)."""
@@ -126,32 +130,36 @@ def class_candidates(logits: torch.Tensor, threshold: float) -> tuple[torch.Tens
 
 
 def detect(
-    outputs: dict[str, torch.Tensor], anchors: torch.Tensor, size, config: PostprocessConfig = PostprocessConfig()
+    outputs: dict[str, torch.Tensor],
+    anchors: torch.Tensor,
+    size,
+    config: PostprocessConfig = PostprocessConfig(),
+    keep: Selection | None = None,
 ) -> list[Instances]:
-    """Per image of the batch: class scores, Fast NMS, masks assembled at `size` (H, W)."""
+    """Per image of the batch: class scores, Fast NMS, masks assembled at `size` (H, W). `keep`,
+    given the detections' pixel boxes and classes, selects those whose masks are wanted (after
+    `config.max_detections`: the same detections as selecting afterwards, fewer masks made)."""
     results = []
     h, w = size
     scale = torch.tensor([w, h, w, h], dtype=torch.float32)
     for b in range(outputs["classes"].shape[0]):
         candidates, scores = class_candidates(outputs["classes"][b], config.score_threshold)
         if len(candidates) == 0:
-            results.append(_empty(size))
+            results.append(empty_instances(size))
             continue
         boxes = decode(outputs["boxes"][b, candidates], anchors[candidates]).clamp(0.0, 1.0)
-        index, classes, kept = fast_nms(boxes, scores.T, config.nms_iou, config.top_k)
+        # Only classes some candidate scores the bar in can keep a detection: NMS runs on those.
+        present = (scores >= config.score_threshold).any(dim=0).nonzero().flatten()
+        index, classes, kept = fast_nms(boxes, scores[:, present].T, config.nms_iou, config.top_k)
         good = kept >= config.score_threshold
-        index, classes, kept = (x[good][: config.max_detections] for x in (index, classes, kept))
+        index, classes, kept = (x[good][: config.max_detections] for x in (index, present[classes], kept))
+        pixel_boxes, classes = (boxes[index] * scale).numpy(), classes.numpy()
+        wanted = np.ones(len(index), dtype=bool) if keep is None else keep(pixel_boxes, classes)
+        index = index[torch.from_numpy(wanted)]
         masks = binary_masks(
             outputs["prototypes"][b], outputs["coefficients"][b, candidates[index]], boxes[index], size
         )
-        results.append(
-            Instances(
-                boxes=(boxes[index] * scale).numpy(),
-                classes=classes.numpy(),
-                scores=kept.numpy(),
-                masks=masks,
-            )
-        )
+        results.append(Instances(pixel_boxes[wanted], classes[wanted], kept.numpy()[wanted], masks))
     return results
 
 
@@ -211,13 +219,18 @@ def merge_scales(fine: Instances, coarse: Instances, config: PostprocessConfig) 
     frame's width or more from the coarse pass, whose input shows them at the sizes the network
     learnt them whole. Best score first, at most `config.max_detections`."""
     width = fine.masks.shape[2]
-
-    def small_object(found: Instances) -> np.ndarray:
-        side = np.maximum(found.boxes[:, 2] - found.boxes[:, 0], found.boxes[:, 3] - found.boxes[:, 1])
-        return (found.classes < len(OBJECT_IDS)) & (side < LARGE * width)
-
-    found = _concatenate(subset(fine, small_object(fine)), subset(coarse, ~small_object(coarse)))
+    found = _concatenate(
+        subset(fine, small_objects(fine.boxes, fine.classes, width)),
+        subset(coarse, ~small_objects(coarse.boxes, coarse.classes, width)),
+    )
     return subset(found, np.argsort(-found.scores, kind="stable")[: config.max_detections])
+
+
+def small_objects(boxes: np.ndarray, classes: np.ndarray, width: int) -> np.ndarray:
+    """Which detections (pixel boxes, classes) `merge_scales` takes from the fine pass of a frame
+    `width` wide: objects whose box's longer side is under `LARGE` of it."""
+    side = np.maximum(boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1])
+    return (classes < len(OBJECT_IDS)) & (side < LARGE * width)
 
 
 def subset(found: Instances, index: np.ndarray) -> Instances:
@@ -235,5 +248,5 @@ def _concatenate(first: Instances, second: Instances) -> Instances:
     )
 
 
-def _empty(size) -> Instances:
+def empty_instances(size) -> Instances:
     return Instances(np.zeros((0, 4)), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, *size), dtype=bool))

@@ -7,14 +7,16 @@ two passes: a full-resolution pass and a half-resolution one, each detection tak
 that sees it best (`postprocess.merge_scales`). With `flip`, the network also runs on the
 mirrored frame and the two views' detections are merged (`postprocess.merge_mirrored`):
 test-time augmentation, twice the network time for a higher mask AP. ONNX Runtime can run the
-float graph or its 8-bit one (`quantize.py`). A verifier beside the weights (`verifier.py`) reads
-every object detection again in a full-resolution crop and rescores or relabels it.
+float graph or its 8-bit one (`quantize.py`). A two-pass camera runs its coarse pass first and
+its fine pass only on the window around the objects the coarse pass sees (`window.py`). A
+verifier beside the weights (`verifier.py`) reads every object detection again in a
+full-resolution crop and rescores or relabels it.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -27,18 +29,34 @@ from pcrgn.perception.learned.model import Yolact
 from pcrgn.perception.learned.postprocess import (
     Instances,
     PostprocessConfig,
+    Selection,
     detect,
+    empty_instances,
     merge_mirrored,
     merge_scales,
     mirrored,
+    small_objects,
 )
 from pcrgn.perception.learned.quantize import int8_path
 from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, load_verifier, reread
 from pcrgn.perception.learned.weights import SHIPPED, WeightsError, check_manifest, load_weights
+from pcrgn.perception.learned.window import (
+    Window,
+    WindowConfig,
+    enclosing,
+    mirrored_window,
+    object_window,
+    placed,
+)
 from pcrgn.perception.segmenter import Detection, Segmenter
+from pcrgn.threads import torch_threads
 
 BACKENDS = ("auto", "torch", "onnxruntime", "onnxruntime-int8")
 OUTPUTS = ("classes", "boxes", "coefficients", "prototypes")
+POSTPROCESS_THREADS = 1
+"""Torch threads for everything but the network (post-processing, the verifier): small tensor
+operations, which a second thread slows down here (and a second thread would spin beside ONNX
+Runtime's)."""
 
 
 def graph_path(weights: Path, backend: str) -> Path:
@@ -74,8 +92,7 @@ class _TorchBackend:
         self.model, self.threads = model.eval(), threads
 
     def __call__(self, images: np.ndarray) -> dict[str, torch.Tensor]:
-        torch.set_num_threads(self.threads)
-        with torch.no_grad():
+        with torch_threads(self.threads), torch.no_grad():
             return self.model(torch.from_numpy(images))
 
 
@@ -102,6 +119,19 @@ class _OnnxBackend:
         return {name: torch.from_numpy(value) for name, value in zip(OUTPUTS, outputs)}
 
 
+@dataclass(frozen=True)
+class _Pass:
+    """One network pass over a frame."""
+
+    size: tuple[int, int]
+    """The network's input (height, width)."""
+    outputs: list[dict[str, torch.Tensor]]
+    """The network's outputs for the image and, with `flip`, for its mirror image; none where the
+    pass had nothing to look at."""
+    window: Window | None = None
+    """The frame's pixels the pass saw; None for the whole frame."""
+
+
 class LearnedSegmenter(Segmenter):
     """The YOLACT-style segmenter trained by `pcrgn seg train`; needs no ground truth."""
 
@@ -117,24 +147,28 @@ class LearnedSegmenter(Segmenter):
         flip: bool = False,
         inputs: dict[str, list[tuple[int, int]]] | None = None,
         verifier: Path | bool = True,
+        fine_window: WindowConfig | None = WindowConfig(),
     ):
         """`weights`: a weights file (default: the shipped one). `backend`: torch, onnxruntime, or
         onnxruntime-int8 (the 8-bit graph of `pcrgn seg export --int8`), or auto (the one `pcrgn seg
         export` chose for these weights, else ONNX Runtime when an ONNX graph sits beside them).
         `postprocess`: the detections' thresholds; by default `PostprocessConfig`'s, at the runtime
         bar of the verifier's fusion, else the one the weights record (`pcrgn seg export
-        --score-threshold`), else 0.3. `threads`: CPU threads for inference (1 leaves the other
-        core to the simulator). `flip`: merge the detections of the frame and of its mirror image.
-        `inputs`: for a camera, the network's inputs (height, width), one or two (a fine pass,
-        then a coarse one); by default the weights' own (`pcrgn seg export --camera-inputs`), and
-        the configured input for any camera not named. `verifier`: the second look (`verifier.py`)
-        at every object detection: True for the `verifier.pt` beside the weights where there is
-        one, a verifier file, or False for none."""
+        --score-threshold`), else 0.3. `threads`: CPU threads for the network (1 leaves the other
+        core to the simulator; the rest runs on `POSTPROCESS_THREADS`). `flip`: merge the
+        detections of the frame and of its mirror image. `inputs`: for a camera, the network's
+        inputs (height, width), one or two (a fine pass, then a coarse one); by default the weights'
+        own (`pcrgn seg export --camera-inputs`), and the configured input for any camera not named.
+        `verifier`: the second look (`verifier.py`) at every object detection: True for the
+        `verifier.pt` beside the weights where there is one, a verifier file, or False for none.
+        `fine_window`: where a two-pass camera's fine pass looks, drawn from its coarse pass
+        (`window.py`); None for the whole frame."""
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
         self.weights = Path(weights) if weights is not None else SHIPPED
         self.model, self.info = load_weights(self.weights)
         self.flip = flip
+        self.fine_window = fine_window
         self.name = "learned+flip" if flip else "learned"
         if backend == "auto":  # the backend `pcrgn seg export` chose, else ONNX Runtime if exported
             measured = check_manifest(self.weights).get("backend")
@@ -177,10 +211,9 @@ class LearnedSegmenter(Segmenter):
         self._anchors = {self.input_size: self.model.anchors}
         self.seconds: list[float] = []
         """Wall time of each `detect` or `candidates` call (network and post-processing)."""
-        self._last: tuple[np.ndarray, list[tuple[tuple[int, int], list[dict[str, torch.Tensor]]]]] | None = None
-        """The last frame's image and, per pass, the network's input size and outputs for it (and for
-        its mirror image, with `flip`): `detect` and `candidates` on one frame run the network once
-        a view."""
+        self._last: tuple[np.ndarray, list[_Pass]] | None = None
+        """The last frame's image and its passes: `detect` and `candidates` on one frame run the
+        network once a view."""
 
     @property
     def input_size(self) -> tuple[int, int]:
@@ -209,42 +242,87 @@ class LearnedSegmenter(Segmenter):
 
     def instances(self, rgb: np.ndarray, camera: str = "head") -> Instances:
         """Detections in an image as `outputs` takes it; masks and boxes at the image's own resolution."""
-        return self._instances(rgb, self._outputs(rgb, camera), self.postprocess)
+        with torch_threads(POSTPROCESS_THREADS):
+            self._last = (rgb, self._outputs(rgb, camera))
+            return self._instances(rgb, self._last[1], self.postprocess)
 
-    def _outputs(self, rgb: np.ndarray, camera: str) -> list[tuple[tuple[int, int], list[dict[str, torch.Tensor]]]]:
-        """Per pass of the camera: the input size and the network's outputs for the image, and with
-        `flip` for its mirror image."""
-        passes = []
-        for size in self.inputs_for(camera):
-            image = self.network_input(rgb, size)
-            views = [image, np.ascontiguousarray(image[..., ::-1])] if self.flip else [image]  # block means commute
-            passes.append((size, [self._run(view) for view in views]))
-        return passes
+    @property
+    def last_fine_window(self) -> Window | None:
+        """The frame's pixels the fine pass of the last frame saw: None for the whole frame, an
+        empty window where the coarse pass found nothing for it to look at."""
+        if self._last is None:
+            raise RuntimeError("no frame has been segmented yet")
+        return self._last[1][0].window
 
-    def _instances(
-        self, rgb: np.ndarray, passes: list[tuple[tuple[int, int], list[dict]]], config: PostprocessConfig
-    ) -> Instances:
+    def _outputs(self, rgb: np.ndarray, camera: str) -> list[_Pass]:
+        """The camera's passes over the image, the fine one first; a two-pass camera's coarse pass
+        runs first, to draw the fine pass's window."""
+        sizes = self.inputs_for(camera)
+        if len(sizes) == 1 or self.fine_window is None:
+            return [self._look(rgb, size) for size in sizes]
+        coarse = self._look(rgb, sizes[1])
+        fine_size = sizes[0]
+        anchors = self._anchors_at(coarse.size)
+        windows = [object_window(outputs, anchors, fine_size, self.fine_window) for outputs in coarse.outputs]
+        if self.flip:  # the mirror image's window mirrored back: a frame and its mirror image get mirrored windows
+            windows[1] = mirrored_window(windows[1], fine_size[1])
+        window = enclosing(windows)
+        if window is None:
+            return [_Pass(fine_size, [], (0, 0, 0, 0)), coarse]
+        factor = rgb.shape[1] // fine_size[1]
+        return [self._look(rgb, fine_size, tuple(side * factor for side in window)), coarse]
+
+    def _look(self, rgb: np.ndarray, size: tuple[int, int], window: Window | None = None) -> _Pass:
+        """The network's pass over the image at the input `size`, or over its `window` at that scale."""
+        if window is not None:
+            y0, y1, x0, x1 = window
+            factor = rgb.shape[1] // size[1]
+            rgb, size = rgb[y0:y1, x0:x1], ((y1 - y0) // factor, (x1 - x0) // factor)
+        image = self.network_input(rgb, size)
+        views = [image, np.ascontiguousarray(image[..., ::-1])] if self.flip else [image]  # block means commute
+        return _Pass(size, [self._run(view) for view in views], window)
+
+    def _anchors_at(self, size: tuple[int, int]) -> torch.Tensor:
+        if size not in self._anchors:
+            self._anchors[size] = self.model.anchors_at(*size)
+        return self._anchors[size]
+
+    def _instances(self, rgb: np.ndarray, passes: list[_Pass], config: PostprocessConfig) -> Instances:
         """The detections of `rgb` from its passes' outputs; with a verifier, those down to
         `Fusion.prefilter` of the bar read again and kept from the bar on."""
         bar = config.score_threshold
         if self.verifier is not None:
             config = replace(config, score_threshold=bar * self.fusion.prefilter)
         size = rgb.shape[:2]
-        found = [self._pass_instances(network_size, outputs, size, config) for network_size, outputs in passes]
-        found = found[0] if len(found) == 1 else merge_scales(found[0], found[1], config)
+        if len(passes) == 1:
+            found = self._pass_instances(passes[0], size, config)
+        else:  # only the masks `merge_scales` keeps are made (the merge itself selects them with `flip`)
+
+            def small(boxes: np.ndarray, classes: np.ndarray) -> np.ndarray:
+                return small_objects(boxes, classes, size[1])
+
+            fine = self._pass_instances(passes[0], size, config, small)
+            coarse = self._pass_instances(passes[1], size, config, lambda boxes, classes: ~small(boxes, classes))
+            found = merge_scales(fine, coarse, config)
         return found if self.verifier is None else reread(self.verifier, rgb, found, self.fusion, bar)
 
-    def _pass_instances(self, network_size, outputs: list[dict], size, config: PostprocessConfig) -> Instances:
-        if network_size not in self._anchors:
-            self._anchors[network_size] = self.model.anchors_at(*network_size)
-        anchors = self._anchors[network_size]
+    def _pass_instances(
+        self, one: _Pass, size: tuple[int, int], config: PostprocessConfig, keep: Selection | None = None
+    ) -> Instances:
+        """One pass's detections, masks at the frame's `size`; `keep` as `postprocess.detect`'s."""
+        if not one.outputs:
+            return empty_instances(size)
+        seen = size if one.window is None else (one.window[1] - one.window[0], one.window[3] - one.window[2])
+        anchors = self._anchors_at(one.size)
         if not self.flip:
-            return detect(outputs[0], anchors, size, config)[0]
-        # Each view down to half the threshold: a weaker partner would add under a quarter of it.
-        view_config = replace(config, score_threshold=config.score_threshold / 2)
-        direct = detect(outputs[0], anchors, size, view_config)[0]
-        mirror = mirrored(detect(outputs[1], anchors, size, view_config)[0])
-        return merge_mirrored(direct, mirror, config)
+            found = detect(one.outputs[0], anchors, seen, config, keep)[0]
+        else:
+            # Each view down to half the threshold: a weaker partner would add under a quarter of it.
+            view_config = replace(config, score_threshold=config.score_threshold / 2)
+            direct = detect(one.outputs[0], anchors, seen, view_config)[0]
+            mirror = mirrored(detect(one.outputs[1], anchors, seen, view_config)[0])
+            found = merge_mirrored(direct, mirror, config)
+        return found if one.window is None else placed(found, one.window, size)
 
     def detect(self, frame: Frame) -> list[Detection]:
         return self._detections(frame, self.postprocess)
@@ -254,9 +332,10 @@ class LearnedSegmenter(Segmenter):
 
     def _detections(self, frame: Frame, postprocess: PostprocessConfig) -> list[Detection]:
         started = time.perf_counter()
-        if self._last is None or self._last[0] is not frame.rgb:
-            self._last = (frame.rgb, self._outputs(frame.rgb, frame.camera))
-        found = self._instances(frame.rgb, self._last[1], postprocess)
+        with torch_threads(POSTPROCESS_THREADS):
+            if self._last is None or self._last[0] is not frame.rgb:
+                self._last = (frame.rgb, self._outputs(frame.rgb, frame.camera))
+            found = self._instances(frame.rgb, self._last[1], postprocess)
         self.seconds.append(time.perf_counter() - started)
         return [
             Detection(SEG_CATEGORIES[int(c)], m, float(s)) for c, s, m in zip(found.classes, found.scores, found.masks)
