@@ -430,7 +430,8 @@ def seg_export(
     import sys
 
     from pcrgn.perception.learned.report import collected_views, export
-    from pcrgn.perception.learned.weights import WeightsError
+    from pcrgn.perception.learned.verifier import VERIFIER_FILE, check_pairing
+    from pcrgn.perception.learned.weights import SHIPPED, WeightsError
 
     try:
         views = collected_views(val)
@@ -453,6 +454,12 @@ def seg_export(
             f"{quantized['float_ap']} for the float graph over {quantized['val_views']} views"
         )
     typer.echo(f"default backend: {result['backend']}; wrote {out}")
+    beside = out / VERIFIER_FILE
+    if beside.is_file():
+        try:
+            check_pairing(beside, out / SHIPPED.name)
+        except WeightsError as error:
+            typer.echo(f"warning: {error}")
 
 
 @seg_app.command("verifier")
@@ -510,8 +517,8 @@ def seg_ship_verifier(
     """Put a verifier beside a segmenter (OUT/verifier.pt and its manifest) with its fusion, chosen on val."""
     from dataclasses import asdict
 
-    from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, load_verifier, save_verifier
-    from pcrgn.perception.learned.weights import WeightsError, write_manifest
+    from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, load_verifier, save_verifier, segmenter_digest
+    from pcrgn.perception.learned.weights import SHIPPED, WeightsError, write_manifest
 
     try:
         fusion = Fusion(alpha=alpha, relabel=relabel, prefilter=prefilter, score_threshold=score_threshold)
@@ -525,8 +532,10 @@ def seg_ship_verifier(
         f"--{'' if relabel else 'no-'}relabel --prefilter {prefilter}"
         + ("" if score_threshold is None else f" --score-threshold {score_threshold}")
     )
-    write_manifest(target, {"command": command, "fusion": asdict(fusion)})
-    typer.echo(f"wrote {target} (fusion {asdict(fusion)})")
+    segmenter = out / SHIPPED.name
+    served = {"segmenter_sha256": segmenter_digest(segmenter)} if segmenter.is_file() else {}
+    write_manifest(target, {"command": command, "fusion": asdict(fusion), **served})
+    typer.echo(f"wrote {target} (fusion {asdict(fusion)}" + (f", for {segmenter})" if served else ")"))
 
 
 @seg_app.command("eval")

@@ -4,6 +4,7 @@ the harvest, and the segmenter that runs it."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 
@@ -26,6 +27,7 @@ from pcrgn.perception.learned.crops import (
     mask_extent,
     window,
 )
+from pcrgn.perception.learned.model import Yolact, YolactConfig
 from pcrgn.perception.learned.postprocess import Instances, PostprocessConfig
 from pcrgn.perception.learned.quantize import int8_path
 from pcrgn.perception.learned.report import collected_views
@@ -42,7 +44,7 @@ from pcrgn.perception.learned.verifier import (
     save_verifier,
     train_verifier,
 )
-from pcrgn.perception.learned.weights import SHIPPED, WeightsError, manifest_path
+from pcrgn.perception.learned.weights import SHIPPED, WeightsError, manifest_path, save_weights
 
 SCISSORS, SCREWDRIVER = SEG_CATEGORIES.index("scissors"), SEG_CATEGORIES.index("screwdriver")
 TABLE = SEG_CATEGORIES.index("table")
@@ -325,3 +327,22 @@ def test_ship_verifier_writes_the_fusion_and_a_manifest(shipped_copy, tmp_path) 
     assert "pcrgn seg ship-verifier" in manifest["command"] and manifest["fusion"]["alpha"] == 0.4
     refused = runner.invoke(app, [*args, "--alpha", "2"])
     assert refused.exit_code != 0 and "alpha" in refused.output
+
+
+def test_a_verifier_shipped_for_other_segmenter_weights_is_refused(tmp_path) -> None:
+    folder = tmp_path / "ship"
+    folder.mkdir()
+    for source in (SHIPPED, manifest_path(SHIPPED)):
+        shutil.copy(source, folder / source.name)
+    save_verifier(tmp_path / "best.pt", Verifier(VerifierConfig(width=4)), {"step": 1})
+    args = ["seg", "ship-verifier", "--weights", str(tmp_path / "best.pt"), "--out", str(folder)]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    weights = folder / SHIPPED.name
+    served = json.loads(manifest_path(folder / "verifier.pt").read_text())["segmenter_sha256"]
+    assert served == hashlib.sha256(weights.read_bytes()).hexdigest()
+    assert LearnedSegmenter(weights, backend="torch").verifier is not None  # the weights it was shipped for
+    manifest_path(weights).unlink()  # new weights exported over the old ones, the verifier left beside them
+    save_weights(weights, Yolact(YolactConfig(width=4, fpn_channels=8, num_prototypes=2)))
+    with pytest.raises(WeightsError, match="shipped for other segmenter weights"):
+        LearnedSegmenter(weights, backend="torch")
+    assert LearnedSegmenter(weights, backend="torch", verifier=False).verifier is None

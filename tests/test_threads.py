@@ -14,6 +14,6 @@ def test_the_thread_count_is_set_for_the_block_and_restored_after() -> None:
     with torch_threads(other):
         assert torch.get_num_threads() == other
     assert torch.get_num_threads() == before
-    with pytest.raises(ZeroDivisionError), torch_threads(other):
-        1 / 0
+    with pytest.raises(RuntimeError, match="inside"), torch_threads(other):
+        raise RuntimeError("inside the block")
     assert torch.get_num_threads() == before

@@ -38,7 +38,7 @@ from pcrgn.perception.learned.postprocess import (
     small_objects,
 )
 from pcrgn.perception.learned.quantize import int8_path
-from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, load_verifier, reread
+from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, check_pairing, load_verifier, reread
 from pcrgn.perception.learned.weights import SHIPPED, WeightsError, check_manifest, load_weights
 from pcrgn.perception.learned.window import (
     Window,
@@ -202,6 +202,7 @@ class LearnedSegmenter(Segmenter):
         else:
             chosen = verifier or None
         if chosen is not None:
+            check_pairing(Path(chosen), self.weights)
             self.verifier, verifier_info = load_verifier(Path(chosen))
             self.fusion = Fusion(**verifier_info.get("fusion", {}))
         bar = self.info.get("score_threshold") if self.fusion.score_threshold is None else self.fusion.score_threshold
