@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gc
+
 import mujoco
 import numpy as np
 import pytest
@@ -284,3 +286,17 @@ def test_every_house_settles_with_nothing_falling_or_interpenetrating(seed: int)
     for index, placement in enumerate(scene.house.objects):
         position, _ = scene.object_pose(index)
         assert np.linalg.norm(position - np.array(placement.position)) < 0.005
+
+
+def test_a_world_dropped_unclosed_leaves_the_other_worlds_frames_alone(world: World) -> None:
+    """MuJoCo frees a renderer's GL buffers in whichever context is current: a world dropped while
+    another's context was current used to delete that one's buffers, and its hand frames changed."""
+    world.reset(0, 3, allow_segmentation=True)
+    before = [world.sensors(camera).rgb.copy() for camera in ("head", "hand")]
+    other = World()
+    other.reset(64, 1)
+    other.sensors("head"), other.sensors("hand")
+    world.sensors("head")  # this world's context is current when the other one goes
+    del other
+    gc.collect()
+    assert all(np.array_equal(world.sensors(c).rgb, b) for c, b in zip(("head", "hand"), before))

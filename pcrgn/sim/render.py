@@ -82,8 +82,15 @@ class OffscreenRenderer:
         return lookup[np.clip(segid, 0, self._scene.ngeom)]
 
     def close(self) -> None:
+        """Free the GL objects in this renderer's own context, then make current again whichever
+        context was: MuJoCo frees a context's buffers in the current GL context, so a renderer
+        dropped while another one's context is current would delete that one's buffers and
+        corrupt its frames."""
         if self._gl is not None:
-            self._gl.make_current()
-            self._context.free()
+            with self._gl.as_current():
+                self._context.free()
             self._gl.free()
             self._gl = None
+
+    def __del__(self) -> None:
+        self.close()  # a world dropped without `close` must not corrupt the other worlds' frames
