@@ -17,6 +17,7 @@ RANKS = {
     "viz": 2,
     "parallel": 2,
     "training": 2,
+    "threads": 2,
     "weights": 2,
     "bench": 3,
     "search": 4,

@@ -12,6 +12,7 @@ from pcrgn.perception.learned.model import Yolact, YolactConfig, level_shapes
 from pcrgn.perception.learned.postprocess import Instances
 from pcrgn.perception.learned.runtime import LearnedSegmenter
 from pcrgn.perception.learned.window import WindowConfig, enclosing, mirrored_window, object_window, placed
+from pcrgn.perception.registry import SEGMENTERS
 from pcrgn.sim.world import World
 
 
@@ -115,3 +116,10 @@ def test_the_window_finds_what_the_whole_frame_finds(head_views) -> None:
             assert best >= 0.8, (SEG_CATEGORIES[c], best)
             count += 1
     assert count >= 5
+
+
+def test_each_learned_segmenter_records_the_name_it_is_registered_by() -> None:
+    learned = [name for name in SEGMENTERS if name.startswith("learned")]
+    assert "learned-whole-frame" in learned
+    for name in learned:
+        assert SEGMENTERS[name]().name == name

@@ -8,10 +8,12 @@ from functools import cache
 from pcrgn.perception.segmenter import GroundTruthSegmenter, Segmenter
 
 
-def _learned(flip: bool = False, verifier: bool = True) -> Callable[[], Segmenter]:
+def _learned(flip: bool = False, verifier: bool = True, whole_frame: bool = False) -> Callable[[], Segmenter]:
     def make() -> Segmenter:
         from pcrgn.perception.learned.runtime import LearnedSegmenter
 
+        if whole_frame:
+            return LearnedSegmenter(flip=flip, verifier=verifier, fine_window=None)
         return LearnedSegmenter(flip=flip, verifier=verifier)
 
     return make
@@ -22,9 +24,12 @@ SEGMENTERS: dict[str, Callable[[], Segmenter]] = {
     "learned": _learned(),
     "learned+flip": _learned(flip=True),
     "learned-no-verifier": _learned(verifier=False),
+    "learned-whole-frame": _learned(whole_frame=True),
 }
 """`learned+flip` also runs the network on each frame's mirror image and merges the two;
-`learned-no-verifier` leaves out the second look at each detection (`learned/verifier.py`)."""
+`learned-no-verifier` leaves out the second look at each detection (`learned/verifier.py`);
+`learned-whole-frame` runs the head frames' fine pass on the whole frame, not only on the window
+around what the coarse pass sees (`learned/window.py`)."""
 
 
 def check_segmenter(name: str) -> str:

@@ -169,7 +169,6 @@ class LearnedSegmenter(Segmenter):
         self.model, self.info = load_weights(self.weights)
         self.flip = flip
         self.fine_window = fine_window
-        self.name = "learned+flip" if flip else "learned"
         if backend == "auto":  # the backend `pcrgn seg export` chose, else ONNX Runtime if exported
             measured = check_manifest(self.weights).get("backend")
             backend = measured or ("onnxruntime" if graph_path(self.weights, "onnxruntime").is_file() else "torch")
@@ -205,6 +204,9 @@ class LearnedSegmenter(Segmenter):
             check_pairing(Path(chosen), self.weights)
             self.verifier, verifier_info = load_verifier(Path(chosen))
             self.fusion = Fusion(**verifier_info.get("fusion", {}))
+        variants = ("+flip" if flip else "", "-no-verifier" if self.verifier is None else "")
+        self.name = "learned" + "".join(variants) + ("-whole-frame" if fine_window is None else "")
+        """As the registry names it (`perception/registry.py`): what a results file records."""
         bar = self.info.get("score_threshold") if self.fusion.score_threshold is None else self.fusion.score_threshold
         if postprocess is None:
             postprocess = PostprocessConfig() if bar is None else PostprocessConfig(score_threshold=float(bar))
