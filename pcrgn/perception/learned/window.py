@@ -8,8 +8,9 @@ average (at 0.05: 99.3% in 23%, but val AP50 fell by 0.0065). The fine pass then
 window only, and its detections are placed back on the frame. Boxes of a fifth of the frame's
 width or more are taken from the coarse pass (`postprocess.merge_scales`), so anchors whose box
 is much larger do not widen the window. The network is fully convolutional, so a window snapped
-to its stride sees the same anchors as the whole frame there; only near the window's edges do
-its features differ.
+to its stride has the frame's anchors there. Its features are not the frame's, though: the
+deepest ones see beyond a 32 px margin, so a detection can score differently inside the window
+(on test, one close look lost a mustard bottle the whole frame found at 0.91; BENCHMARKS.md).
 """
 
 from __future__ import annotations
