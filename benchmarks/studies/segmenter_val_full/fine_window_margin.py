@@ -1,0 +1,88 @@
+"""How wide the fine pass's window should be: val mask AP and agreement with the whole frame for
+several margins (`WindowConfig.margin`), the shipped segmenter and verifier.
+
+Agreement: of the object detections the whole-frame fine pass makes at the runtime bar, the
+fraction the window also makes (same category, mask IoU 0.5 or more) at that bar; a window that
+loses one loses what the agent's close look sees. Writes `fine_window_margin.json` beside this
+file. Run from the repository root:
+
+    python benchmarks/studies/segmenter_val_full/fine_window_margin.py --val data/seg_val_full
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from fine_window import window_fraction
+
+from pcrgn.perception.learned.categories import OBJECT_IDS
+from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
+from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, Instances
+from pcrgn.perception.learned.report import collected_views
+from pcrgn.perception.learned.runtime import LearnedSegmenter
+from pcrgn.perception.learned.window import WindowConfig
+
+MARGINS = (32, 64, 96)
+SAME = 0.5
+
+
+def reproduced(reference: Instances, found: Instances) -> list[bool]:
+    """For each object detection of `reference`, whether `found` has one of its category on it."""
+    hits = []
+    for c, m in zip(reference.classes, reference.masks):
+        if c + 1 not in OBJECT_IDS:
+            continue
+        same = [w for k, w in zip(found.classes, found.masks) if k == c]
+        best = max((np.logical_and(m, w).sum() / np.logical_or(m, w).sum() for w in same), default=0.0)
+        hits.append(bool(best >= SAME))
+    return hits
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--val", type=Path, required=True, help="val views collected with --scale 1")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    images, entries, annotations = collected_views(args.val)
+    heads = [(image, entry) for image, entry in zip(images, entries) if entry["camera"] == "head"]
+    head_entries = [entry for _, entry in heads]
+    head_ids = {entry["id"] for entry in head_entries}
+    head_annotations = [a for a in annotations if a["image_id"] in head_ids]
+    whole = LearnedSegmenter(fine_window=None)
+    results = {}
+    for margin in MARGINS:
+        config = WindowConfig(margin=margin)
+        at_bar = LearnedSegmenter(fine_window=config)
+        for_ap = LearnedSegmenter(postprocess=AP_POSTPROCESS, fine_window=config)
+        hits, fractions, seconds, predictions = [], [], [], []
+        for image, entry in heads:
+            reference = whole.instances(image, "head")
+            started = time.perf_counter()
+            found = at_bar.instances(image, "head")
+            seconds.append(time.perf_counter() - started)
+            fractions.append(window_fraction(at_bar, image))
+            hits += reproduced(reference, found)
+            predictions += detections_to_coco(entry["id"], for_ap.instances(image, "head"))
+        objects = mask_ap(head_entries, head_annotations, predictions)
+        results[f"margin {margin}"] = {
+            "head_views_object_ap": round(objects["ap"], 4),
+            "head_views_object_ap50": round(objects["ap50"], 4),
+            "agreement": round(float(np.mean(hits)), 4),
+            "whole_frame_detections": len(hits),
+            "mean_window": round(float(np.mean(fractions)), 3),
+            "head_frame_ms": round(1000 * statistics.median(seconds), 1),
+        }
+        print(margin, results[f"margin {margin}"], flush=True)
+    out = Path(__file__).with_suffix(".json")
+    out.write_text(json.dumps({"val": str(args.val), "head_views": len(heads), "margins": results}, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
