@@ -40,12 +40,18 @@ def window_fraction(segmenter: LearnedSegmenter, image: np.ndarray) -> float:
     return (y1 - y0) * (x1 - x0) / (image.shape[0] * image.shape[1])
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def val_views(description: str) -> tuple[Path, list, list, list]:
+    """The window studies' command line: `--val` and its (images, entries, annotations), on one
+    torch thread."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--val", type=Path, required=True, help="val views collected with --scale 1")
-    args = parser.parse_args()
+    val = parser.parse_args().val
     torch.set_num_threads(1)
-    images, entries, annotations = collected_views(args.val)
+    return (val, *collected_views(val))
+
+
+def main() -> None:
+    val, images, entries, annotations = val_views(__doc__.splitlines()[0])
     segmenters = {
         name: LearnedSegmenter(postprocess=AP_POSTPROCESS, fine_window=config) for name, config in VARIANTS.items()
     }
@@ -73,7 +79,7 @@ def main() -> None:
         }
         print(name, results[name], flush=True)
     out = Path(__file__).with_suffix(".json")
-    out.write_text(json.dumps({"val": str(args.val), "views": len(images), "variants": results}, indent=2) + "\n")
+    out.write_text(json.dumps({"val": str(val), "views": len(images), "variants": results}, indent=2) + "\n")
     print(f"wrote {out}")
 
 

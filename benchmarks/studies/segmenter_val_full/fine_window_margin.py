@@ -11,20 +11,17 @@ file. Run from the repository root:
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import time
 from pathlib import Path
 
 import numpy as np
-import torch
-from fine_window import window_fraction
+from fine_window import val_views, window_fraction
 
 from pcrgn.perception.learned.categories import OBJECT_IDS
 from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, Instances
-from pcrgn.perception.learned.report import collected_views
 from pcrgn.perception.learned.runtime import LearnedSegmenter
 from pcrgn.perception.learned.window import WindowConfig
 
@@ -45,11 +42,7 @@ def reproduced(reference: Instances, found: Instances) -> list[bool]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--val", type=Path, required=True, help="val views collected with --scale 1")
-    args = parser.parse_args()
-    torch.set_num_threads(1)
-    images, entries, annotations = collected_views(args.val)
+    val, images, entries, annotations = val_views(__doc__.splitlines()[0])
     heads = [(image, entry) for image, entry in zip(images, entries) if entry["camera"] == "head"]
     head_entries = [entry for _, entry in heads]
     head_ids = {entry["id"] for entry in head_entries}
@@ -80,7 +73,7 @@ def main() -> None:
         }
         print(margin, results[f"margin {margin}"], flush=True)
     out = Path(__file__).with_suffix(".json")
-    out.write_text(json.dumps({"val": str(args.val), "head_views": len(heads), "margins": results}, indent=2) + "\n")
+    out.write_text(json.dumps({"val": str(val), "head_views": len(heads), "margins": results}, indent=2) + "\n")
     print(f"wrote {out}")
 
 
