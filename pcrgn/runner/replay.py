@@ -10,6 +10,7 @@ so on a sim-clock run the re-run is the recorded episode (the page says whether 
 from __future__ import annotations
 
 import base64
+import functools
 import io
 import math
 from collections import Counter
@@ -21,7 +22,8 @@ from PIL import Image
 from pcrgn.bench.results import stage_times
 from pcrgn.runner.recording import Recorder, record_episode
 from pcrgn.runner.run import EvalConfig
-from pcrgn.sim.house import house
+from pcrgn.sim.costmap import CostMap
+from pcrgn.sim.house import HouseSpec, house
 from pcrgn.sim.maps import house_costmap
 from pcrgn.sim.world import World
 from pcrgn.viz.frames import frame_picture
@@ -52,11 +54,19 @@ def figure_uri(fig: plt.Figure) -> str:
     return data_uri(buffer.getvalue(), "png")
 
 
+@functools.lru_cache(maxsize=64)
+def scene(seed: int) -> tuple[HouseSpec, CostMap]:
+    """House `seed` and its cost map, built once: a report draws each house for every episode in it
+    and again for the replay page (read only)."""
+    spec = house(seed)
+    return spec, house_costmap(spec.bounds, spec.walls, spec.furniture)
+
+
 def scene_map(seed: int) -> dict:
     """House `seed`'s map picture and the affine (ax, bx, ay, by) from world metres to its pixels:
     column = ax * x + bx, row = ay * y + by."""
-    spec = house(seed)
-    fig, ax = new_map(spec, house_costmap(spec.bounds, spec.walls, spec.furniture), MAP_DPI)
+    spec, costmap = scene(seed)
+    fig, ax = new_map(spec, costmap, MAP_DPI)
     finish_map(fig, ax, spec, episode_keys() + house_keys(), f"house {seed}")
     (c0, r0), (c1, r1) = to_pixels(fig, ax, np.array([[0.0, 0.0], [1.0, 1.0]]))
     return {"src": figure_uri(fig), "affine": [c1 - c0, c0, r1 - r0, r0]}
@@ -96,7 +106,7 @@ def grasp_time(episode: dict) -> float | None:
 
 def episode_replay(episode: dict, recorder: Recorder | None = None, note: str = "") -> dict:
     """The page's data for one episode; with a recording, also its frames and grasp picture."""
-    spec = house(episode["scene_seed"])
+    spec, _ = scene(episode["scene_seed"])
     times, timed = path_times(episode)
     data = {
         "title": f"scene {episode['scene_seed']}, episode {episode['episode_seed']}",

@@ -13,9 +13,7 @@ import numpy as np
 
 from pcrgn.bench import results
 from pcrgn.bench.rules import SEGMENTATION_BY_TRACK, TRACKS
-from pcrgn.runner.replay import data_uri, run_replays, scene_map
-from pcrgn.sim.house import house
-from pcrgn.sim.maps import house_costmap
+from pcrgn.runner.replay import data_uri, run_replays, scene, scene_map
 from pcrgn.sim.world import World
 from pcrgn.viz import replay as replay_page
 from pcrgn.viz.topdown import save_episode_map
@@ -217,9 +215,8 @@ def plot_trajectories(data: dict, folder: Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for episode in data["episodes"]:
-        spec = house(episode["scene_seed"])
+        spec, costmap = scene(episode["scene_seed"])
         path = folder / f"scene{episode['scene_seed']}_episode{episode['episode_seed']}.png"
-        costmap = house_costmap(spec.bounds, spec.walls, spec.furniture)
         paths.append(save_episode_map(path, spec, costmap, episode, f"{data['agent']}: {episode['instruction']}"))
     return paths
 

@@ -207,7 +207,7 @@ def finish_map(fig: plt.Figure, ax: plt.Axes, house: HouseSpec, keys: list, titl
     """The legend right of the map and the title, then the layout frozen and the labels placed."""
     fig.legend(handles=keys, loc="outside right upper", fontsize=8, frameon=False)
     ax.set_title(title, fontsize=10)
-    fig.canvas.draw()  # runs the constrained layout ...
+    fig.draw_without_rendering()  # runs the constrained layout (measuring, not painting) ...
     fig.set_layout_engine("none")  # ... and keeps it, so labels are measured where they will be
     label_house(ax, house)
 
