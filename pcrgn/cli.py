@@ -488,7 +488,7 @@ def seg_verifier(
         for name, folder in (("train", data), ("val", val)):
             crops = out / f"crops_{name}.npz"
             if not crops.is_file():
-                torch.set_num_threads(1)  # the segmenter's post-processing runs fastest on one
+                torch.set_num_threads(1)  # the crops' resizing, small tensor ops, runs fastest on one
                 segmenter = segmenter or LearnedSegmenter(weights, postprocess=AP_POSTPROCESS, verifier=False)
                 counts = harvest(folder, crops, segmenter, seed=seed)
                 typer.echo(f"{name}: {counts['crops']} crops of {counts['views']} views; wrote {crops}")
@@ -517,8 +517,9 @@ def seg_ship_verifier(
     """Put a verifier beside a segmenter (OUT/verifier.pt and its manifest) with its fusion, chosen on val."""
     from dataclasses import asdict
 
-    from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, load_verifier, save_verifier, segmenter_digest
+    from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, load_verifier, save_verifier
     from pcrgn.perception.learned.weights import SHIPPED, WeightsError, write_manifest
+    from pcrgn.weights import recorded_sha256
 
     try:
         fusion = Fusion(alpha=alpha, relabel=relabel, prefilter=prefilter, score_threshold=score_threshold)
@@ -533,7 +534,7 @@ def seg_ship_verifier(
         + ("" if score_threshold is None else f" --score-threshold {score_threshold}")
     )
     segmenter = out / SHIPPED.name
-    served = {"segmenter_sha256": segmenter_digest(segmenter)} if segmenter.is_file() else {}
+    served = {"segmenter_sha256": recorded_sha256(segmenter)} if segmenter.is_file() else {}
     write_manifest(target, {"command": command, "fusion": asdict(fusion), **served})
     typer.echo(f"wrote {target} (fusion {asdict(fusion)}" + (f", for {segmenter})" if served else ")"))
 

@@ -43,6 +43,17 @@ def write_manifest(path: Path, extra: dict | None = None) -> Path:
     return manifest
 
 
+def read_manifest(path: Path) -> dict:
+    """The manifest beside `path` as written ({} when there is none), the file not checked against it."""
+    manifest = manifest_path(path)
+    return json.loads(manifest.read_text()) if manifest.is_file() else {}
+
+
+def recorded_sha256(path: Path) -> str:
+    """The SHA-256 of `path`: its manifest's (loading checks the file against it), else the file's own."""
+    return read_manifest(path).get("sha256") or hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def check_manifest(path: Path, what: str, rebuild: str) -> dict:
     """The manifest beside `path` ({} when there is none); WeightsError when the file does not match it."""
     manifest = manifest_path(path)

@@ -11,10 +11,9 @@ from pcrgn.perception.segmenter import GroundTruthSegmenter, Segmenter
 def _learned(flip: bool = False, verifier: bool = True, whole_frame: bool = False) -> Callable[[], Segmenter]:
     def make() -> Segmenter:
         from pcrgn.perception.learned.runtime import LearnedSegmenter
+        from pcrgn.perception.learned.window import WindowConfig
 
-        if whole_frame:
-            return LearnedSegmenter(flip=flip, verifier=verifier, fine_window=None)
-        return LearnedSegmenter(flip=flip, verifier=verifier)
+        return LearnedSegmenter(flip=flip, verifier=verifier, fine_window=None if whole_frame else WindowConfig())
 
     return make
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 import traceback
 from collections.abc import Callable
@@ -29,7 +28,7 @@ from pcrgn.grasp.registry import check_detector
 from pcrgn.perception.registry import check_segmenter
 from pcrgn.sim.house.generate import validate_seed
 from pcrgn.sim.world import World
-from pcrgn.weights import manifest_path
+from pcrgn.weights import read_manifest
 
 
 @dataclass(frozen=True)
@@ -89,20 +88,17 @@ def shipped_weights() -> dict[str, str | None]:
     from pcrgn.perception.learned.verifier import SHIPPED_VERIFIER
     from pcrgn.perception.learned.weights import SHIPPED as SEGMENTER
 
-    def manifest(path) -> dict:
-        return json.loads(manifest_path(path).read_text()) if manifest_path(path).is_file() else {}
+    def digest(recorded: dict) -> str | None:
+        return recorded["sha256"][:16] if recorded else None
 
-    def digest(checked: dict) -> str | None:
-        return checked["sha256"][:16] if checked else None
-
-    segmenter = manifest(SEGMENTER)
+    segmenter = read_manifest(SEGMENTER)
     found = {
         "segmenter": digest(segmenter),
         "segmenter_backend": segmenter.get("backend"),
-        "grasp_detector": digest(manifest(GRASP)),
+        "grasp_detector": digest(read_manifest(GRASP)),
     }
     if SHIPPED_VERIFIER.is_file():
-        found["segmenter_verifier"] = digest(manifest(SHIPPED_VERIFIER))
+        found["segmenter_verifier"] = digest(read_manifest(SHIPPED_VERIFIER))
     return found
 
 

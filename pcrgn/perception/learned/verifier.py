@@ -14,7 +14,6 @@ resumable, validated on the val set's crops, logged like every run of the projec
 
 from __future__ import annotations
 
-import hashlib
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -30,7 +29,7 @@ from pcrgn.perception.learned.crops import CROP_SIZE, LABELS, NOT_OBJECT, crop, 
 from pcrgn.perception.learned.postprocess import Instances, subset
 from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, require_counts, start_state
 from pcrgn.training import plot_curves as curves
-from pcrgn.weights import WeightsError, check_manifest, load_payload, load_state, save_payload
+from pcrgn.weights import WeightsError, load_payload, load_state, read_manifest, recorded_sha256, save_payload
 
 FORMAT = "pcrgn-verifier-v1"
 VERIFIER_FILE = "verifier.pt"
@@ -94,16 +93,12 @@ def load_verifier(path: Path | None = None) -> tuple[Verifier, dict]:
     return model.eval(), payload["info"]
 
 
-def segmenter_digest(weights: Path) -> str:
-    """The SHA-256 of a segmenter weights file, which a shipped verifier records as the one it serves."""
-    return hashlib.sha256(Path(weights).read_bytes()).hexdigest()
-
-
 def check_pairing(verifier: Path, weights: Path) -> None:
     """WeightsError where the manifest of a shipped verifier (`pcrgn seg ship-verifier`) names other
-    segmenter weights than `weights`: it learnt another network's detections."""
-    served = check_manifest(verifier, "verifier", REBUILD).get("segmenter_sha256")
-    if served is not None and served != segmenter_digest(weights):
+    segmenter weights than `weights`: it learnt another network's detections. Reads the two
+    manifests only; loading each file checks it against its own."""
+    served = read_manifest(verifier).get("segmenter_sha256")
+    if served is not None and served != recorded_sha256(weights):
         raise WeightsError(
             f"{verifier} was shipped for other segmenter weights than {weights} (SHA-256 {served[:16]}...): "
             "harvest and train one on these weights (`pcrgn seg verifier --weights ...`) and ship it "
