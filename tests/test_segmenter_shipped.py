@@ -95,16 +95,19 @@ def test_detections_at_the_agents_resolution(golden_views) -> None:
     detections = segmenter.detect(frame)
     assert detections and all(d.mask.shape == (480, 640) and d.category in SEG_CATEGORIES for d in detections)
     assert all(0.0 < d.score <= 1.0 and d.instance_id is None for d in detections)
-    weak = segmenter.candidates(frame, 0.05)  # what a close look weighs: the detections and weaker ones
-    assert len(weak) >= len(detections) and all(d.score >= 0.05 for d in weak)
-    assert {(d.category, round(d.score, 6)) for d in detections} <= {(d.category, round(d.score, 6)) for d in weak}
+    weak = segmenter.candidates(frame, 0.05)  # what a close look weighs: the whole frame's detections and weaker ones
+    whole = shared_segmenter("learned-whole-frame").detect(frame)
+    assert len(weak) >= len(whole) and all(d.score >= 0.05 for d in weak)
+    assert {(d.category, round(d.score, 6)) for d in whole} <= {(d.category, round(d.score, 6)) for d in weak}
 
 
 @pytest.mark.parametrize("flip", [False, True])
 def test_one_frame_runs_the_network_once(golden_views, monkeypatch, flip: bool) -> None:
     """`detect` then `candidates` on one frame reuse the network's outputs (one run a pass and a
-    view: the head camera's two passes, twice with `flip`); a new frame runs it again."""
-    segmenter = LearnedSegmenter(flip=flip)
+    view: the head camera's two passes, twice with `flip`); a new frame runs it again. (Here the
+    fine pass is on the whole frame; on a window, `candidates` runs it once more:
+    `test_segmenter_window.py`.)"""
+    segmenter = LearnedSegmenter(flip=flip, fine_window=None)
     views = len(segmenter.inputs_for("head")) * (2 if flip else 1)
     calls = []
     network = segmenter._run

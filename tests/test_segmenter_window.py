@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 import torch
 
+from pcrgn.geometry.camera import Intrinsics
+from pcrgn.geometry.frame import Frame
 from pcrgn.perception.learned.categories import OBJECT_IDS, SEG_CATEGORIES, category_id
 from pcrgn.perception.learned.collect import iter_scene_views
 from pcrgn.perception.learned.model import Yolact, YolactConfig, level_shapes
@@ -116,6 +118,28 @@ def test_the_window_finds_what_the_whole_frame_finds(head_views) -> None:
             assert best >= 0.8, (SEG_CATEGORIES[c], best)
             count += 1
     assert count >= 5
+
+
+def test_a_close_look_s_candidates_see_the_whole_frame(head_views, monkeypatch) -> None:
+    """`candidates` after `detect` on one frame runs the fine pass once more, on the whole frame,
+    and gives what the whole-frame segmenter gives; `detect` keeps the window's detections."""
+    windowed, whole = LearnedSegmenter(), LearnedSegmenter(fine_window=None)
+    seen = []
+    network = windowed._run
+    monkeypatch.setattr(windowed, "_run", lambda images: seen.append(images.shape) or network(images))
+    for view in head_views:
+        frame = Frame("head", view.image, np.ones((480, 640), np.float32), Intrinsics.default(640, 480), np.eye(4), 0.0)
+        seen.clear()
+        windowed.detect(frame)
+        window = windowed.last_fine_window
+        weak = windowed.candidates(frame, 0.2)
+        assert seen[0] == (1, 3, 240, 320) and seen[-1] == (1, 3, 480, 640)
+        assert len(seen) == (2 if window == (0, 0, 0, 0) else 3) and windowed.last_fine_window is None
+        expected = whole.candidates(frame, 0.2)
+        assert weak and [(d.category, d.score) for d in weak] == [(d.category, d.score) for d in expected]
+        assert all(np.array_equal(a.mask, b.mask) for a, b in zip(weak, expected))
+        windowed.candidates(frame, 0.3)
+        assert len(seen) == (2 if window == (0, 0, 0, 0) else 3)  # the whole frame's pass is kept
 
 
 def test_each_learned_segmenter_records_the_name_it_is_registered_by() -> None:

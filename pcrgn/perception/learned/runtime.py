@@ -8,7 +8,8 @@ that sees it best (`postprocess.merge_scales`). With `flip`, the network also ru
 mirrored frame and the two views' detections are merged (`postprocess.merge_mirrored`):
 test-time augmentation, twice the network time for a higher mask AP. ONNX Runtime can run the
 float graph or its 8-bit one (`quantize.py`). A two-pass camera runs its coarse pass first and
-its fine pass only on the window around the objects the coarse pass sees (`window.py`). A
+its fine pass only on the window around the objects the coarse pass sees (`window.py`); a close
+look's `candidates` runs the fine pass on the whole frame. A
 verifier beside the weights (`verifier.py`) reads every object detection again in a
 full-resolution crop and rescores or relabels it.
 """
@@ -216,7 +217,8 @@ class LearnedSegmenter(Segmenter):
         """Wall time of each `detect` or `candidates` call (network and post-processing)."""
         self._last: tuple[np.ndarray, list[_Pass]] | None = None
         """The last frame's image and its passes: `detect` and `candidates` on one frame run the
-        network once a view."""
+        network once a view (and `candidates` the fine pass once more where `detect`'s saw a
+        window)."""
 
     @property
     def input_size(self) -> tuple[int, int]:
@@ -331,13 +333,20 @@ class LearnedSegmenter(Segmenter):
         return self._detections(frame, self.postprocess)
 
     def candidates(self, frame: Frame, min_score: float) -> list[Detection]:
-        return self._detections(frame, replace(self.postprocess, score_threshold=min_score))
+        """`Segmenter.candidates`; a two-pass camera's fine pass looks at the whole frame here, not
+        at the coarse pass's window: these checks decide (a close look confirms or rejects a
+        target), and inside the window the network can score an object it holds lower than over
+        the whole frame (`window.py`)."""
+        return self._detections(frame, replace(self.postprocess, score_threshold=min_score), whole_frame=True)
 
-    def _detections(self, frame: Frame, postprocess: PostprocessConfig) -> list[Detection]:
+    def _detections(self, frame: Frame, postprocess: PostprocessConfig, whole_frame: bool = False) -> list[Detection]:
         started = time.perf_counter()
         with torch_threads(POSTPROCESS_THREADS):
             if self._last is None or self._last[0] is not frame.rgb:
                 self._last = (frame.rgb, self._outputs(frame.rgb, frame.camera))
+            if whole_frame and self._last[1][0].window is not None:  # the fine pass again, on the whole frame
+                fine = self._look(frame.rgb, self.inputs_for(frame.camera)[0])
+                self._last = (frame.rgb, [fine, *self._last[1][1:]])
             found = self._instances(frame.rgb, self._last[1], postprocess)
         self.seconds.append(time.perf_counter() - started)
         return [

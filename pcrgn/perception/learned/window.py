@@ -11,6 +11,7 @@ is much larger do not widen the window. The network is fully convolutional, so a
 to its stride has the frame's anchors there. Its features are not the frame's, though: the
 deepest ones see beyond a 32 px margin, so a detection can score differently inside the window
 (on test, one close look lost a mustard bottle the whole frame found at 0.91; BENCHMARKS.md).
+So a close look, which decides, runs the fine pass on the whole frame (`LearnedSegmenter.candidates`).
 """
 
 from __future__ import annotations
