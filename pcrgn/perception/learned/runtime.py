@@ -51,6 +51,7 @@ from pcrgn.perception.learned.window import (
 )
 from pcrgn.perception.segmenter import Detection, Segmenter
 from pcrgn.threads import torch_threads
+from pcrgn.weights import read_manifest
 
 BACKENDS = ("auto", "torch", "onnxruntime", "onnxruntime-int8")
 OUTPUTS = ("classes", "boxes", "coefficients", "prototypes")
@@ -171,7 +172,7 @@ class LearnedSegmenter(Segmenter):
         self.flip = flip
         self.fine_window = fine_window
         if backend == "auto":  # the backend `pcrgn seg export` chose, else ONNX Runtime if exported
-            measured = check_manifest(self.weights).get("backend")
+            measured = read_manifest(self.weights).get("backend")  # `load_weights` checked the file against it
             backend = measured or ("onnxruntime" if graph_path(self.weights, "onnxruntime").is_file() else "torch")
         self.backend = backend
         if backend == "torch":
