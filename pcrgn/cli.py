@@ -472,6 +472,9 @@ def seg_verifier(
     width: int = typer.Option(32, help="Channels of the verifier's first convolution."),
     threads: int = typer.Option(2, help="Torch CPU threads."),
     seed: int = typer.Option(0, help="Seed of the initial weights, the batches and the crops' jitter."),
+    all_symmetries: bool = typer.Option(
+        False, help="Augment with all eight symmetries of the square crop, not only horizontal flips."
+    ),
 ) -> None:
     """Train the second look: harvest crops of the segmenter's detections (once, kept in OUT), then the verifier."""
     import torch
@@ -483,7 +486,9 @@ def seg_verifier(
     from pcrgn.perception.learned.weights import WeightsError
 
     try:
-        config = VerifierTrainConfig(steps=steps, threads=threads, seed=seed, model=VerifierConfig(width=width))
+        config = VerifierTrainConfig(
+            steps=steps, threads=threads, seed=seed, all_symmetries=all_symmetries, model=VerifierConfig(width=width)
+        )
         segmenter = None
         for name, folder in (("train", data), ("val", val)):
             crops = out / f"crops_{name}.npz"

@@ -37,6 +37,7 @@ from pcrgn.perception.learned.verifier import (
     Verifier,
     VerifierConfig,
     VerifierTrainConfig,
+    augment,
     fuse,
     load_crops,
     load_verifier,
@@ -217,6 +218,24 @@ def test_a_resumed_verifier_run_ends_in_the_same_state(
     straight = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)["model"]
     resumed = torch.load(tmp_path / "resumed" / "checkpoint.pt", weights_only=False)["model"]
     assert all(torch.equal(straight[k], resumed[k]) for k in straight)
+
+
+@pytest.mark.parametrize("all_symmetries", [False, True])
+def test_augmentation_turns_image_and_mask_alike(all_symmetries: bool) -> None:
+    """A crop whose colour channels and mask are one pattern comes out as one of the square's
+    symmetries of it, the same for all four channels: horizontal flips alone by default, all eight
+    with `all_symmetries`."""
+    pattern = torch.arange(16, dtype=torch.uint8).reshape(4, 4) * 10
+    crops = pattern.expand(400, 4, 4, 4).clone()
+    out = augment(crops, np.random.default_rng(3), all_symmetries)
+    colours, mask = out[:, :3], out[:, 3:]
+    ratio = (colours / mask.clamp(min=1))[mask.expand_as(colours) > 0]
+    assert 0.9 - 1e-4 <= ratio.min() and ratio.max() <= 1.1 + 1e-4  # the colours turned as the mask, times a gain
+    mask = mask[:, 0]
+    turns = [pattern, pattern.flip(-1), pattern.flip(-2), pattern.flip(-1).flip(-2)]
+    turns += [t.T for t in turns]
+    seen = {next(k for k, t in enumerate(turns) if torch.equal(m.to(torch.uint8), t)) for m in mask}
+    assert seen == ({0, 1} if not all_symmetries else set(range(8)))
 
 
 def test_a_missing_crop_file_names_the_fix(tmp_path) -> None:

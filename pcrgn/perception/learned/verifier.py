@@ -199,6 +199,9 @@ class VerifierTrainConfig:
     log_every: int = 50
     seed: int = 0
     threads: int = 2
+    all_symmetries: bool = False
+    """Augment with all eight symmetries of the square crop (vertical flips and transposes too), not
+    only horizontal flips: a tool lying on a table shows any of them."""
     model: VerifierConfig = field(default_factory=VerifierConfig)
 
     def __post_init__(self):
@@ -216,10 +219,17 @@ def load_crops(path: Path) -> dict[str, np.ndarray]:
         return {k: data[k] for k in ("crops", "labels", "sources", "scores")}
 
 
-def augment(crops: torch.Tensor, rng: np.random.Generator) -> torch.Tensor:
-    """Horizontal flips of half the crops and a colour gain of 0.9-1.1 per channel (the mask untouched)."""
+def augment(crops: torch.Tensor, rng: np.random.Generator, all_symmetries: bool = False) -> torch.Tensor:
+    """Horizontal flips of half the crops (with `all_symmetries`, then vertical flips of half and
+    transposes of half: each of the square's eight symmetries alike) and a colour gain of 0.9-1.1
+    per channel (the mask untouched)."""
     flip = torch.from_numpy(rng.random(len(crops)) < 0.5)
-    crops = torch.where(flip[:, None, None, None], crops.flip(-1), crops).float()
+    crops = torch.where(flip[:, None, None, None], crops.flip(-1), crops)
+    if all_symmetries:
+        for turn in (lambda c: c.flip(-2), lambda c: c.transpose(-1, -2)):
+            chosen = torch.from_numpy(rng.random(len(crops)) < 0.5)
+            crops = torch.where(chosen[:, None, None, None], turn(crops), crops)
+    crops = crops.float()
     gain = torch.from_numpy(rng.uniform(0.9, 1.1, size=(len(crops), 3, 1, 1))).float()
     crops[:, :3] = (crops[:, :3] * gain).clamp(0, 255)
     return crops
@@ -272,7 +282,7 @@ def train_verifier(
             group["lr"] = cosine_rate(config.lr, config.warmup, config.steps, step)
         rng = np.random.default_rng([config.seed, step])
         batch = torch.from_numpy(rng.choice(len(labels), size=min(config.batch_size, len(labels)), replace=False))
-        logits = model(augment(crops[batch], rng))
+        logits = model(augment(crops[batch], rng, config.all_symmetries))
         loss = F.cross_entropy(logits, labels[batch], label_smoothing=config.label_smoothing)
         optimiser_step(model, optimiser, loss)
         state["step"] = step = step + 1
