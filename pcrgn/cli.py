@@ -494,7 +494,9 @@ def seg_verifier(
             crops = out / f"crops_{name}.npz"
             if not crops.is_file():
                 torch.set_num_threads(1)  # the crops' resizing, small tensor ops, runs fastest on one
-                segmenter = segmenter or LearnedSegmenter(weights, postprocess=AP_POSTPROCESS, verifier=False)
+                segmenter = segmenter or LearnedSegmenter(
+                    weights, postprocess=AP_POSTPROCESS, verifier=False, fine_window=None
+                )  # the fine pass on the whole frame, as the shipped verifier's crops were harvested
                 counts = harvest(folder, crops, segmenter, seed=seed)
                 typer.echo(f"{name}: {counts['crops']} crops of {counts['views']} views; wrote {crops}")
         summary = train_verifier(out / "crops_train.npz", out / "crops_val.npz", out, config)

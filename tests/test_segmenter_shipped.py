@@ -33,7 +33,8 @@ graph (23 found, at IoU 0.78-0.98), 0.885 with the mirror image too (`flip`); 0.
 graph, 0.889 with `flip`; the same four figures with the shipped verifier (`verifier.py`) and
 its bar 0.3 on the fused scores, and without it. With the head frames' fine pass on the window
 around what their coarse pass sees (`window.py`, the default since): 0.894, 0.883, 0.898 and
-0.898 (23 found in each). The mild schedule's weights (shipped before) measured 0.882 (0.883 on
+0.898 (23 found in each); the same four with the verifier trained with all eight symmetries of
+its crops (shipped since). The mild schedule's weights (shipped before) measured 0.882 (0.883 on
 the machine they were shipped from), the fifth schedule's 0.885, the fourth's 0.845, the third's
 (320x240) 0.73, the second's 0.58, the first's 0.50."""
 

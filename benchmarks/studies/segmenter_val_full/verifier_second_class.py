@@ -1,6 +1,6 @@
 """Where the second look prefers another object category: a second detection, and the mirror image's crop, on val.
 
-Writes `verifier_second_class.json` beside this file. The shipped segmenter (its fine pass on the
+Writes `verifier_second_class.json` beside this file (or `--out`). The shipped segmenter (its fine pass on the
 window) runs once over the val views, without its verifier, down to COCO's bar (0.05); the
 verifier reads each object detection's crop, and its mirror image. Four fusions are scored on
 the same detections: the shipped one (alpha 0.5, no relabel) and "second class" (where the
@@ -13,6 +13,9 @@ precision and recall of the object detections at each candidate runtime bar. Run
 repository root:
 
     python benchmarks/studies/segmenter_val_full/verifier_second_class.py --val data/seg_val_full
+
+(the verifier trained with all eight symmetries of the crop: `--verifier runs/verifier_sym/best.pt
+--out benchmarks/studies/segmenter_val_full/verifier_second_class_all_symmetries.json`).
 """
 
 from __future__ import annotations
@@ -66,6 +69,7 @@ def main() -> None:
     parser.add_argument("--val", type=Path, required=True, help="val views collected with --scale 1")
     parser.add_argument("--verifier", type=Path, default=SHIPPED_VERIFIER, help="a verifier (default: the shipped one)")
     parser.add_argument("--limit", type=int, default=None, help="only the first N views (a quick look)")
+    parser.add_argument("--out", type=Path, default=Path(__file__).with_suffix(".json"), help="the JSON written")
     args = parser.parse_args()
     torch.set_num_threads(1)
     images, entries, annotations = collected_views(args.val)
@@ -100,7 +104,7 @@ def main() -> None:
                 "bars": bar_terms(objects, read_views, read_probs, SHIPPED, 1.0),
             }
             print(key, {k: v for k, v in results[key].items() if k != "bars"}, results[key]["bars"]["0.3"], flush=True)
-    out = Path(__file__).with_suffix(".json")
+    out = args.out
     out.write_text(
         json.dumps({"val": str(args.val), "views": len(images), "verifier": str(args.verifier), **results}, indent=2)
         + "\n"
