@@ -38,6 +38,22 @@ FUSIONS = [Fusion(alpha=a, relabel=r) for a in (0.3, 0.5, 0.7) for r in (True, F
 PREFILTERS = (1.0, 0.5)
 
 
+def first_views(val: Path, limit: int | None) -> tuple[list, list, list]:
+    """The collected set's (images, entries, annotations), only its first `limit` views if given."""
+    images, entries, annotations = collected_views(val)
+    if limit is None:
+        return images, entries, annotations
+    kept = {e["id"] for e in entries[:limit]}
+    return images[:limit], entries[:limit], [a for a in annotations if a["image_id"] in kept]
+
+
+def write_results(out: Path, args: argparse.Namespace, views: int, results: dict) -> None:
+    """The study's JSON: the val set, the number of views and the verifier read, then `results`."""
+    header = {"val": str(args.val), "views": views, "verifier": str(args.verifier)}
+    out.write_text(json.dumps({**header, **results}, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
 def objects_by_image(entries, annotations) -> dict[int, list[dict]]:
     by_image = {e["id"]: [] for e in entries}
     for a in annotations:
@@ -94,11 +110,7 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=None, help="only the first N views (a quick look)")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    images, entries, annotations = collected_views(args.val)
-    if args.limit is not None:
-        images, entries = images[: args.limit], entries[: args.limit]
-        kept = {e["id"] for e in entries}
-        annotations = [a for a in annotations if a["image_id"] in kept]
+    images, entries, annotations = first_views(args.val, args.limit)
     segmenter = LearnedSegmenter(postprocess=AP_POSTPROCESS, verifier=False)
     verifier, _ = load_verifier(args.verifier)
     views, probs = [], []
@@ -123,12 +135,7 @@ def main() -> None:
         for prefilter in PREFILTERS:
             results[name][f"bars_prefilter_{prefilter}"] = bar_terms(objects, views, probs, fusion, prefilter)
         print(name, results[name], flush=True)
-    out = Path(__file__).with_suffix(".json")
-    out.write_text(
-        json.dumps({"val": str(args.val), "views": len(images), "verifier": str(args.verifier), **results}, indent=2)
-        + "\n"
-    )
-    print(f"wrote {out}")
+    write_results(Path(__file__).with_suffix(".json"), args, len(images), results)
 
 
 if __name__ == "__main__":

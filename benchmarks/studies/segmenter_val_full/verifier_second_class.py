@@ -21,17 +21,15 @@ repository root:
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import torch
-from verifier_fusion import ap_terms, bar_terms, objects_by_image
+from verifier_fusion import ap_terms, bar_terms, first_views, objects_by_image, write_results
 
 from pcrgn.perception.learned.crops import NOT_OBJECT
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, Instances
-from pcrgn.perception.learned.report import collected_views
 from pcrgn.perception.learned.runtime import LearnedSegmenter
 from pcrgn.perception.learned.verifier import (
     SHIPPED_VERIFIER,
@@ -72,11 +70,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path(__file__).with_suffix(".json"), help="the JSON written")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    images, entries, annotations = collected_views(args.val)
-    if args.limit is not None:
-        images, entries = images[: args.limit], entries[: args.limit]
-        kept = {e["id"] for e in entries}
-        annotations = [a for a in annotations if a["image_id"] in kept]
+    images, entries, annotations = first_views(args.val, args.limit)
     segmenter = LearnedSegmenter(postprocess=AP_POSTPROCESS, verifier=False)
     verifier, _ = load_verifier(args.verifier)
     views, plain, mirrored = [], [], []
@@ -104,12 +98,7 @@ def main() -> None:
                 "bars": bar_terms(objects, read_views, read_probs, SHIPPED, 1.0),
             }
             print(key, {k: v for k, v in results[key].items() if k != "bars"}, results[key]["bars"]["0.3"], flush=True)
-    out = args.out
-    out.write_text(
-        json.dumps({"val": str(args.val), "views": len(images), "verifier": str(args.verifier), **results}, indent=2)
-        + "\n"
-    )
-    print(f"wrote {out}")
+    write_results(args.out, args, len(images), results)
 
 
 if __name__ == "__main__":
