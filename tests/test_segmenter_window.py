@@ -122,7 +122,8 @@ def test_the_window_finds_what_the_whole_frame_finds(head_views) -> None:
 
 def test_a_close_look_s_candidates_see_the_whole_frame(head_views, monkeypatch) -> None:
     """`candidates` after `detect` on one frame runs the fine pass once more, on the whole frame,
-    and gives what the whole-frame segmenter gives; `detect` keeps the window's detections."""
+    and gives what the whole-frame segmenter gives; `detect` keeps the window's detections. On a
+    frame not segmented before, `candidates` draws no window."""
     windowed, whole = LearnedSegmenter(), LearnedSegmenter(fine_window=None)
     seen = []
     network = windowed._run
@@ -140,6 +141,18 @@ def test_a_close_look_s_candidates_see_the_whole_frame(head_views, monkeypatch) 
         assert all(np.array_equal(a.mask, b.mask) for a, b in zip(weak, expected))
         windowed.candidates(frame, 0.3)
         assert len(seen) == (2 if window == (0, 0, 0, 0) else 3)  # the whole frame's pass is kept
+    fresh = Frame(
+        "head",
+        head_views[0].image.copy(),
+        np.ones((480, 640), np.float32),
+        Intrinsics.default(640, 480),
+        np.eye(4),
+        0.0,
+    )
+    seen.clear()
+    weak = windowed.candidates(fresh, 0.2)  # no `detect` before: no window drawn, two passes only
+    assert sorted(seen) == [(1, 3, 240, 320), (1, 3, 480, 640)]
+    assert [(d.category, d.score) for d in weak] == [(d.category, d.score) for d in whole.candidates(fresh, 0.2)]
 
 
 def test_each_learned_segmenter_records_the_name_it_is_registered_by() -> None:

@@ -260,11 +260,11 @@ class LearnedSegmenter(Segmenter):
             raise RuntimeError("no frame has been segmented yet")
         return self._last[1][0].window
 
-    def _outputs(self, rgb: np.ndarray, camera: str) -> list[_Pass]:
+    def _outputs(self, rgb: np.ndarray, camera: str, whole_frame: bool = False) -> list[_Pass]:
         """The camera's passes over the image, the fine one first; a two-pass camera's coarse pass
-        runs first, to draw the fine pass's window."""
+        runs first, to draw the fine pass's window (with `whole_frame`, none is drawn)."""
         sizes = self.inputs_for(camera)
-        if len(sizes) == 1 or self.fine_window is None:
+        if len(sizes) == 1 or self.fine_window is None or whole_frame:
             return [self._look(rgb, size) for size in sizes]
         coarse = self._look(rgb, sizes[1])
         fine_size = sizes[0]
@@ -344,8 +344,8 @@ class LearnedSegmenter(Segmenter):
         started = time.perf_counter()
         with torch_threads(POSTPROCESS_THREADS):
             if self._last is None or self._last[0] is not frame.rgb:
-                self._last = (frame.rgb, self._outputs(frame.rgb, frame.camera))
-            if whole_frame and self._last[1][0].window is not None:  # the fine pass again, on the whole frame
+                self._last = (frame.rgb, self._outputs(frame.rgb, frame.camera, whole_frame))
+            elif whole_frame and self._last[1][0].window is not None:  # `detect`'s window: the fine pass again
                 fine = self._look(frame.rgb, self.inputs_for(frame.camera)[0])
                 self._last = (frame.rgb, [fine, *self._last[1][1:]])
             found = self._instances(frame.rgb, self._last[1], postprocess)
