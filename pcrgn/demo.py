@@ -7,11 +7,11 @@ camera, episode time and stage; returns the result.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import imageio.v2 as imageio
 
-from pcrgn.agents.pcrgn_agent import PcrgnAgent
 from pcrgn.bench.results import stage_at, stage_times
 from pcrgn.geometry.frame import Frame
 from pcrgn.runner.recording import Capture, record_episode
@@ -33,12 +33,14 @@ def run_demo(
     episode_seed: int = DEFAULT_EPISODE,
     track: str = "easy",
     clock: str = "sim",
+    agent_options: Mapping[str, object] | None = None,
 ) -> dict:
-    """Run the episode and write the pictures into `out`; returns the episode's result."""
+    """Run the episode and write the pictures into `out`; returns the episode's result.
+    `agent_options` set fields of PCRGN's config (`PcrgnConfig`); ValueError for a bad one."""
+    config = EvalConfig("pcrgn", track, clock=clock, segmentation=True, agent_options=dict(agent_options or {}))
     out.mkdir(parents=True, exist_ok=True)
     world = World()
-    config = EvalConfig("pcrgn", track, clock=clock, segmentation=True)
-    result, recording = record_episode(config, scene_seed, episode_seed, world, agent=PcrgnAgent())
+    result, recording = record_episode(config, scene_seed, episode_seed, world)
     save_episode_map(out / "map.png", world.house, world.cost_map(), result, f"pcrgn: {result['instruction']}")
     for name in ("head", "hand"):
         seen = [c.frame for c in recording.captures if c.frame.camera == name]

@@ -1,8 +1,10 @@
-"""What the project's training loops share: the run folder, the learning-rate schedule, the curves.
+"""What the project's training loops share: the run config, the run folder, the learning-rate
+schedule, the curves.
 
 A run folder holds `config.json` (a resumed run must have the same config, bar its step count),
 `log.txt` (time-stamped, also printed), atomically written checkpoints, `history.json` and
-`curves.png`. Used by the segmenter (`pcrgn seg train`) and the grasp network (`pcrgn grasp train`).
+`curves.png`. Used by the segmenter (`pcrgn seg train`), its verifier (`pcrgn seg verifier`) and
+the grasp network (`pcrgn grasp train`).
 """
 
 from __future__ import annotations
@@ -11,16 +13,54 @@ import json
 import math
 import os
 import time
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import torch
 
 
-def require_counts(config, names: tuple[str, ...]) -> None:
-    """A run config's check: ValueError naming the first of its fields `names` that is under 1."""
-    for name in names:
-        if getattr(config, name) < 1:
-            raise ValueError(f"{type(config).__name__}.{name} must be at least 1, got {getattr(config, name)}")
+@dataclass(frozen=True)
+class TrainingConfig:
+    """The fields every run config has, and their checks. Each network's config derives from it
+    with its own defaults and fields; `to_dict` is its `config.json`, keyed by the fields' names."""
+
+    steps: int = 6000
+    batch_size: int = 8
+    lr: float = 2e-3
+    """Peak AdamW learning rate, after a linear warm-up, decayed by a cosine to 5% of it."""
+    weight_decay: float = 1e-4
+    warmup: int = 200
+    checkpoint_every: int = 100
+    eval_every: int = 500
+    log_every: int = 20
+    seed: int = 0
+    threads: int = 2
+    """Torch CPU threads."""
+
+    counts: ClassVar[tuple[str, ...]] = (
+        "steps",
+        "batch_size",
+        "checkpoint_every",
+        "eval_every",
+        "log_every",
+        "threads",
+    )
+    """The fields that must be at least 1."""
+
+    def __post_init__(self) -> None:
+        for name in self.counts:
+            if getattr(self, name) < 1:
+                raise ValueError(f"{type(self).__name__}.{name} must be at least 1, got {getattr(self, name)}")
+        if self.lr <= 0 or self.warmup < 0:
+            raise ValueError(f"{type(self).__name__}: lr must be positive and warmup non-negative")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def rate(self, step: int) -> float:
+        """The learning rate of step `step` (`cosine_rate`)."""
+        return cosine_rate(self.lr, self.warmup, self.steps, step)
 
 
 def cosine_rate(peak: float, warmup: int, steps: int, step: int) -> float:

@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1  # its sampling thrashes with two threads on a loaded 2-core machine
 data="${DATA:-data}/grasp"
-out=benchmarks/studies/contact_graspnet
+out=studies/contact_graspnet
 pcrgn grasp eval --data "$data" --split val --detectors learned,analytic,contact-graspnet,contact-graspnet+widths \
   --limit 121 --out "$out/pieces_val.json" --picture "$out/pieces_val.png"
 pcrgn eval --agent pcrgn --track grasp --split test --clock sim --workers 2 --detector contact-graspnet \

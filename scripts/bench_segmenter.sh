@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 out=benchmarks/results
 mkdir -p "$out"
 w="${WORKERS:-2}"
-pcrgn seg eval --split test --out benchmarks/studies/segmenter_test.json --picture benchmarks/report/segmenter_test.png
+pcrgn seg eval --split test --out studies/segmenter_test/segmenter_test.json --picture benchmarks/report/segmenter_test.png
 pcrgn eval --agent pcrgn --track easy --split test --clock sim --workers "$w" --out "$out/pcrgn_easy.json"
 pcrgn eval --agent pcrgn --track easy --segmenter learned --split test --clock sim --workers "$w" \
   --out "$out/pcrgn_easy_learned.json"

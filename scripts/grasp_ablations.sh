@@ -15,8 +15,8 @@ for variant in quality:target plain:target quality:scene; do
 done
 nets="learned@$runs/quality_target/best.pt,learned@$runs/plain_target/best.pt,learned@$runs/quality_scene/best.pt"
 pcrgn grasp eval --data "$data" --split val --detectors "learned,$nets" --limit 121 \
-  --out benchmarks/studies/grasp_ablation/pieces_val.json --picture benchmarks/report/grasp_ablation_val.png
+  --out studies/grasp_ablation/pieces_val.json --picture benchmarks/report/grasp_ablation_val.png
 for run in quality_target plain_target quality_scene; do
   pcrgn eval --agent pcrgn --track grasp --split test --clock sim --workers 1 \
-    --detector "learned@$runs/$run/best.pt" --out "benchmarks/studies/grasp_ablation/test/grasp_$run.json"
+    --detector "learned@$runs/$run/best.pt" --out "studies/grasp_ablation/test/grasp_$run.json"
 done

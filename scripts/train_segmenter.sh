@@ -43,7 +43,7 @@ pcrgn seg export --weights "${run}_claimed4/best.pt" --val "$data/seg_val_full" 
   --camera-inputs head=640x480+320x240,hand=320x240 --int8 --score-threshold 0.4
 # The second look: a verifier trained on crops of the shipped segmenter's detections on the train
 # and val sets (harvested into the run folder), shipped beside it with the fusion and runtime bar
-# chosen on val (benchmarks/studies/segmenter_val_full/verifier_fusion.py).
+# chosen on val (studies/segmenter_val/verifier_fusion.py).
 pcrgn seg verifier --data "$data/seg_train_mild" --val "$data/seg_val_full" --out "${run}_verifier" \
   --steps 6000 --all-symmetries --threads "${THREADS:-2}"
 pcrgn seg ship-verifier --weights "${run}_verifier/best.pt" --alpha 0.5 --no-relabel --prefilter 1.0 \

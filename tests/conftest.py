@@ -11,6 +11,7 @@ from pcrgn.grasp.dataset.collect import CollectConfig, collect, labels_dir
 from pcrgn.grasp.labels.driver import PROTOTYPES_FILE
 from pcrgn.grasp.labels.grid import LabelSettings
 from pcrgn.grasp.labels.sharing import choose_prototypes, instances_of, save_prototypes
+from pcrgn.perception.learned import collect as seg_collect
 from pcrgn.sim.world import World, WorldConfig
 from pcrgn.training import Run
 
@@ -37,6 +38,14 @@ def tiny_grasp_data(tmp_path_factory):
     start = time.perf_counter()
     stats = collect([0], out, config)
     return out, config, stats, time.perf_counter() - start
+
+
+@pytest.fixture(scope="session")
+def two_views(tmp_path_factory):
+    """Two segmenter views of house 0 at full resolution, collected as `pcrgn seg collect --scale 1` does."""
+    folder = tmp_path_factory.mktemp("views")
+    seg_collect.collect([0], folder, seg_collect.CollectConfig(views=2, scale=1))
+    return folder
 
 
 @pytest.fixture

@@ -4,6 +4,7 @@ and the examples."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from importlib.metadata import EntryPoint
@@ -99,6 +100,7 @@ def test_evaluate_returns_what_the_cli_writes(tmp_path) -> None:
     [
         ({"seeds": [0], "split": "test"}, "exactly one of seeds or split"),
         ({"seeds": [-1]}, "non-negative"),
+        ({"seeds": [80, 3, 80]}, "seeds list 80 more than once"),
         ({"split": "dev"}, "unknown split"),
         ({"seeds": [0], "track": "hard"}, "unknown track"),
         ({"seeds": [0], "workers": 0}, "at least 1"),
@@ -130,11 +132,10 @@ def test_cli_scores_a_plug_in_and_refuses_a_broken_one(tmp_path) -> None:
     assert broken.returncode == 2 and broken.stderr.count("\n") == 1 and "not a subclass" in broken.stderr
 
 
-def test_the_readme_agent_is_complete(world: World) -> None:
-    readme = (ROOT / "README.md").read_text()
-    section = readme[readme.index("## Write your own agent") :]
-    code = section[section.index("```python\n") + len("```python\n") : section.index("```\n", 10)]
-    namespace: dict = {}
-    exec(compile(code, "README.md", "exec"), namespace)
-    result = run_episode(EvalConfig("readme", "easy", clock="sim"), 0, 1, world, agent=namespace["MinimalAgent"]())
-    assert result["state"] == "FINISHED" and result["error"] is None, result["failure"]
+def test_the_readme_names_example_agents_that_exist() -> None:
+    """The README links the examples rather than inlining an agent: each file and spec it names is real."""
+    section = (ROOT / "README.md").read_text().split("## Write your own agent")[1]
+    paths, specs = set(re.findall(r"examples/\w+\.py", section)), set(re.findall(r"examples\.\w+:\w+", section))
+    assert "examples/minimal_agent.py" in paths and MINIMAL in specs
+    assert all((ROOT / path).is_file() for path in paths), paths
+    assert all(isinstance(make_agent(spec), Agent) for spec in specs), specs

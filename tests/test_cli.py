@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
+import json
+import re
+from pathlib import Path
+
 import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
 from pcrgn.bench import results
 from pcrgn.cli import app
+from pcrgn.cli.words import counted
 from pcrgn.runner import evaluate as evaluate_module
-from pcrgn.runner.run import shipped_weights
+from pcrgn.runner.run import EvalConfig
+from tests.records import minimal_record
 
 
 def test_scene_show_writes_the_map_and_both_camera_views(tmp_path) -> None:
@@ -48,27 +54,6 @@ def _fails(args: list[str]) -> str:
     return lines[0]
 
 
-def _record(scene: int, episode: int) -> dict:
-    """A minimal valid episode record."""
-    return {
-        "scene_seed": scene,
-        "episode_seed": episode,
-        "instruction": "Go to the kitchen, pick the mug and place in parlor",
-        "target": {"category": "mug", "room": "kitchen", "index": 0},
-        "goal_room": "parlor",
-        "total": 50.0,
-        "search": 30.0,
-        "grasp": 20.0,
-        "place": 0.0,
-        "state": "FAILED",
-        "failure": "the grasps scored 0",
-        "t_search": 20.0,
-        "t_end": 30.0,
-        "spl": 0.5,
-        "trajectory": [[0.0, 0.0], [1.0, 0.0]],
-    }
-
-
 @pytest.fixture
 def no_episodes(monkeypatch):
     """Make running an episode a test failure: the checks must come before the first one."""
@@ -80,8 +65,7 @@ def no_episodes(monkeypatch):
 
 
 EVAL = ["eval", "--agent", "oracle", "--clock", "sim", "--seeds", "0"]
-HEADER = {"agent": "oracle", "track": "easy", "rules": "mrgnc", "clock": "sim", "segmentation": True}
-HEADER["weights"] = shipped_weights()
+HEADER = EvalConfig("oracle", "easy", clock="sim").header()
 
 
 @pytest.mark.parametrize("workers", ["0", "-2"])
@@ -111,16 +95,15 @@ def test_eval_refuses_to_resume_another_runs_file(no_episodes, tmp_path) -> None
 
 def test_eval_refuses_to_finish_a_run_made_with_other_weights(no_episodes, tmp_path) -> None:
     out = tmp_path / "r.json"
-    other = {"segmenter": "0123456789abcdef", "grasp_detector": HEADER["weights"]["grasp_detector"]}
-    results.save(out, HEADER | {"weights": other}, [])
-    line = _fails([*EVAL, "--out", str(out)])
-    assert "holds a different run (weights" in line and "0123456789abcdef" in line
-    backend = "torch" if HEADER["weights"]["segmenter_backend"] != "torch" else "onnxruntime"
-    results.save(out, HEADER | {"weights": HEADER["weights"] | {"segmenter_backend": backend}}, [])
-    assert "holds a different run (weights" in _fails([*EVAL, "--out", str(out)])  # same files, other backend
-    before_weights = {k: v for k, v in HEADER.items() if k != "weights"}  # a file from before they were recorded
-    results.save(out, before_weights, [])
-    assert "holds a different run (weights None" in _fails([*EVAL, "--out", str(out)])
+    header = EvalConfig("pcrgn", "easy", clock="sim").header()
+    shipped = header["agent_provenance"]
+    pcrgn = ["eval", "--agent", "pcrgn", "--clock", "sim", "--seeds", "0", "--out", str(out)]
+    results.save(out, header | {"agent_provenance": shipped | {"segmenter": "0123456789abcdef"}}, [])
+    line = _fails(pcrgn)
+    assert "holds a different run (agent_provenance" in line and "0123456789abcdef" in line
+    backend = "torch" if shipped["segmenter_backend"] != "torch" else "onnxruntime"
+    results.save(out, header | {"agent_provenance": shipped | {"segmenter_backend": backend}}, [])
+    assert "holds a different run (agent_provenance" in _fails(pcrgn)  # same files, other backend
 
 
 @pytest.mark.parametrize("text", ["[1, 2]", '{"episodes": []}', "not json"])
@@ -134,13 +117,13 @@ def test_ctrl_c_says_how_many_episodes_are_saved_and_how_to_resume(monkeypatch, 
     def first_then_interrupt(config, scene, episode):
         if episode > 0:
             raise KeyboardInterrupt
-        return _record(scene, episode)
+        return minimal_record(scene, episode)
 
     monkeypatch.setattr(evaluate_module, "_episode_in_worker", first_then_interrupt)
     out = tmp_path / "r.json"
     result = CliRunner().invoke(app, [*EVAL, "--episodes", "3", "--out", str(out)])
     assert result.exit_code == 130
-    assert f"Interrupted: 1 episodes saved in {out}; run the same command again to resume." in result.output
+    assert f"Interrupted: 1 episode saved in {out}; run the same command again to resume." in result.output
     assert len(results.read(out)["episodes"]) == 1
 
 
@@ -258,3 +241,154 @@ def test_eval_checks_the_detector_weights_before_any_episode(tmp_path) -> None:
         ]
     )
     assert "grasp detector weights not found" in line
+
+
+# ----- what a first run meets: reruns, replays that cannot be rebuilt, the words of each message ---
+
+
+def _episodes_run_as(monkeypatch, make=minimal_record) -> list[tuple[int, int]]:
+    """Make each episode a quick hand-made record (`make(scene, episode)`); returns the pairs run."""
+    ran = []
+
+    def record(config, scene, episode):
+        ran.append((scene, episode))
+        return make(scene, episode)
+
+    monkeypatch.setattr(evaluate_module, "_episode_in_worker", record)
+    return ran
+
+
+def _saved_run(path: Path, agent: str = "oracle", episodes: int = 2) -> Path:
+    """A results file of `agent` (easy track, sim clock) holding episodes 0..episodes-1 of scene 0."""
+    results.save(path, HEADER | {"agent": agent}, [minimal_record(0, e) for e in range(episodes)])
+    return path
+
+
+def test_a_rerun_with_every_episode_saved_says_so_and_runs_nothing(no_episodes, tmp_path) -> None:
+    out = _saved_run(tmp_path / "r.json")
+    result = CliRunner().invoke(app, [*EVAL, "--episodes", "2", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert result.output.splitlines()[0] == f"2 of 2 episodes already in {out}; nothing to run"
+
+
+def test_a_rerun_runs_only_the_episodes_left(monkeypatch, tmp_path) -> None:
+    out = _saved_run(tmp_path / "r.json", episodes=1)
+    ran = _episodes_run_as(monkeypatch)
+    result = CliRunner().invoke(app, [*EVAL, "--episodes", "2", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert result.output.splitlines()[0] == f"1 of 2 episodes already in {out}; running the 1 episode left"
+    assert ran == [(0, 1)]
+
+
+def test_fresh_says_what_it_replaces_and_runs_every_episode_again(monkeypatch, tmp_path) -> None:
+    out = _saved_run(tmp_path / "r.json", agent="baseline")  # even another run's file
+    ran = _episodes_run_as(monkeypatch)
+    result = CliRunner().invoke(app, [*EVAL, "--episodes", "2", "--out", str(out), "--fresh"])
+    assert result.exit_code == 0, result.output
+    assert result.output.splitlines()[0] == f"--fresh: replacing {out} (2 episodes)"
+    assert ran == [(0, 0), (0, 1)]
+    assert results.read(out)["agent"] == "oracle"
+
+
+def test_fresh_replaces_only_a_results_file(no_episodes, tmp_path) -> None:
+    out = tmp_path / "notes.json"
+    out.write_text("[1, 2]")
+    line = _fails([*EVAL, "--out", str(out), "--fresh"])
+    assert line.startswith(f"Error: Invalid value for '--out': {out} is not a PCRGN results file")
+    assert out.read_text() == "[1, 2]"
+
+
+def test_eval_refuses_a_seed_given_twice(no_episodes, tmp_path) -> None:
+    line = _fails(["eval", "--agent", "oracle", "--seeds", "80,3,80", "--out", str(tmp_path / "r.json")])
+    assert line == "Error: Invalid value for '--seeds': lists 80 more than once; give each seed once"
+
+
+@pytest.mark.parametrize(
+    ("command", "option", "value", "known"),
+    [
+        (["eval", "--agent", "oracle", "--seeds", "0"], "--track", "hard", "easy, normal, grasp, search"),
+        (["eval", "--agent", "oracle", "--seeds", "0"], "--rules", "strict", "mrgnc, physical"),
+        (["serve", "--seeds", "0"], "--clock", "wall", "realtime, sim"),
+        (["demo"], "--clock", "wall", "realtime, sim"),
+    ],
+)
+def test_a_bad_choice_names_its_option(command, option, value, known, no_episodes, tmp_path) -> None:
+    line = _fails([*command, option, value, "--out", str(tmp_path / "out")])
+    assert line == f"Error: Invalid value for '{option}': '{value}' is not one of {known}"
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [
+        ("--segmenter", "unknown segmenter 'nope'; known: ground-truth, learned"),
+        ("--detector", "unknown grasp detector 'nope'; known: analytic, learned"),
+    ],
+)
+def test_an_unknown_module_names_its_option(option: str, message: str, no_episodes, tmp_path) -> None:
+    line = _fails([*EVAL, option, "nope", "--out", str(tmp_path / "r.json")])
+    assert line.startswith(f"Error: Invalid value for '{option}': {message}")
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc")
+@pytest.mark.parametrize("out", ["/proc/r.json", "/proc/pcrgn/r.json"])
+def test_an_out_under_proc_says_why_it_cannot_be_written(out: str, no_episodes) -> None:
+    line = _fails([*EVAL, "--out", out])
+    assert line.startswith("Error: Invalid value for '--out': cannot ")
+    assert line.endswith("(the file system of /proc takes no new files: it is a virtual one, not storage)")
+    assert "No such file" not in line
+
+
+def test_counts_are_in_the_singular_for_one_only() -> None:
+    assert [counted(n, "episode") for n in (0, 1, 2)] == ["0 episodes", "1 episode", "2 episodes"]
+    assert counted(1, "label point") == "1 label point" and counted(3, "child", "children") == "3 children"
+
+
+def test_the_terminal_table_wraps_a_long_failure_at_word_boundaries(monkeypatch, tmp_path) -> None:
+    failure = " ".join(f"reason{k}" for k in range(40))  # 300 characters, no column holds it on one line
+    _episodes_run_as(monkeypatch, lambda scene, episode: minimal_record(scene, episode) | {"failure": failure})
+    result = CliRunner().invoke(app, [*EVAL, "--out", str(tmp_path / "r.json")])
+    assert result.exit_code == 0, result.output
+    words = set(re.split(r"[\s│┃|]+", result.output))
+    assert all(word in words for word in failure.split())
+
+
+class _NoServer:
+    """A local server that stops at once, as after Ctrl-C."""
+
+    server_address = ("127.0.0.1", 0)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def serve_forever(self) -> None:
+        raise KeyboardInterrupt
+
+
+def _page_notes(page: Path) -> list[str]:
+    data = re.search(r'<script id="report-data" type="application/json">(.*?)</script>', page.read_text(), re.S)
+    return [episode["note"] for run in json.loads(data[1])["runs"] for episode in run["episodes"]]
+
+
+@pytest.mark.parametrize(
+    ("agent", "reason"),
+    [
+        ("remote", "unknown agent 'remote'"),  # a `pcrgn serve` run
+        ("tiny_agent_elsewhere:TinyAgent", "cannot import 'tiny_agent_elsewhere'"),  # a plug-in run from elsewhere
+    ],
+)
+@pytest.mark.parametrize("command", ["report", "view"])
+def test_a_run_whose_agent_cannot_be_rebuilt_replays_without_frames(command, agent, reason, monkeypatch, tmp_path):
+    monkeypatch.setattr("pcrgn.viz.replay.local_server", lambda folder, port: _NoServer())
+    path = _saved_run(tmp_path / "R.json", agent=agent, episodes=1)
+    out = tmp_path / "page"
+    args = [command, str(path), "--out", str(out)] + (["--no-trajectories"] if command == "report" else [])
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    (line,) = [line for line in result.output.splitlines() if line.startswith("run ")]
+    assert line.startswith(f"run {path}: agent {agent!r} cannot be rebuilt here (") and reason in line
+    assert line.endswith("); its replay shows the map and path without camera frames")
+    (note,) = _page_notes(out / "index.html")
+    assert note.startswith(f"Not re-simulated: agent {agent!r} cannot be rebuilt here")

@@ -13,8 +13,8 @@ from pcrgn.bench.episode import (
     START_GSP,
     START_NAV_GOAL,
     Episode,
-    EpisodeOver,
 )
+from pcrgn.bench.protocol import EpisodeOver
 from pcrgn.bench.rules import Rules
 from pcrgn.bench.tasks import make_task
 from pcrgn.geometry.grasp_quality import (

@@ -27,9 +27,9 @@ from pcrgn.bench.episode import (
     START_NAV,
     START_NAV_GOAL,
     Episode,
-    EpisodeOver,
 )
-from pcrgn.bench.protocol import Client
+from pcrgn.bench.episode_client import EpisodeClient
+from pcrgn.bench.protocol import Client, EpisodeOver
 from pcrgn.bench.rules import Rules
 from pcrgn.bench.tasks import Task, make_task
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
@@ -39,7 +39,7 @@ from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.house import house
 from pcrgn.sim.navigation import closest_pose, near_point, near_rectangle
 from pcrgn.sim.planner import UnreachableGoal, plan_path
-from pcrgn.sim.sensors import SegmentationRefused
+from pcrgn.sim.replies import SegmentationRefused
 from pcrgn.sim.world import World
 
 SCENE = 0
@@ -530,7 +530,7 @@ def test_the_kill_keeps_the_score_earned(world: World) -> None:
 
 def test_the_time_budget_is_600_s_as_the_agent_sees_it(world: World) -> None:
     episode = begin(world, NEAR_START)
-    client = Client(episode)
+    client = EpisodeClient(episode)
     wait_until(world, 150.0)
     assert client.time() == pytest.approx(150.0) and client.time_left() == pytest.approx(450.0)
 

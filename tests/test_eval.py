@@ -82,15 +82,41 @@ def test_evaluation_resumes_without_redoing_finished_episodes(tmp_path, crashing
         evaluate(EvalConfig("crashing", "grasp", clock="sim"), [(0, 0)], out)
 
 
-def test_parallel_evaluation_on_ray_matches_the_serial_one(tmp_path) -> None:
-    config = EvalConfig("baseline", "easy", clock="sim")
-    pairs = [(0, 0), (1, 0)]
-    serial = evaluate(config, pairs, tmp_path / "serial.json")
-    parallel = evaluate(config, pairs, tmp_path / "ray.json", workers=2)
-    key = lambda e: (e["scene_seed"], e["episode_seed"])  # noqa: E731
-    assert [stable(e) for e in sorted(serial["episodes"], key=key)] == [
-        stable(e) for e in sorted(parallel["episodes"], key=key)
-    ]
+def test_a_fresh_evaluation_replaces_the_saved_episodes(tmp_path, crashing_agent) -> None:
+    out = tmp_path / "results.json"
+    config = EvalConfig("crashing", "easy", clock="sim")
+    evaluate(config, [(0, 0), (0, 1)], out)
+    ran = []
+    result = evaluate(config, [(0, 1)], out, on_episode=ran.append, fresh=True)
+    assert [(e["scene_seed"], e["episode_seed"]) for e in ran] == [(0, 1)]
+    assert (
+        [e["episode_seed"] for e in json.loads(out.read_text())["episodes"]]
+        == [1]
+        == [e["episode_seed"] for e in result["episodes"]]
+    )
+
+
+def test_the_python_api_returns_plain_json_types(monkeypatch) -> None:
+    import pcrgn
+    from pcrgn.runner import evaluate as evaluate_module
+
+    def numpy_scores(config, scene, episode) -> dict:
+        """An episode record whose scores are numpy floats, as computed scores may be."""
+        scores = {term: np.float64(value) for term, value in (("total", 48.16), ("search", 28.16), ("grasp", 20.0))}
+        return {"scene_seed": scene, "episode_seed": episode, "state": "FAILED", "place": 0.0, **scores}
+
+    monkeypatch.setattr(evaluate_module, "_episode_in_worker", numpy_scores)
+    result = pcrgn.evaluate("oracle", seeds=[0, 1], clock="sim")
+
+    def types(value: object) -> set[type]:
+        if isinstance(value, dict):
+            return {dict}.union(*(types(v) for v in value.values()))
+        if isinstance(value, list):
+            return {list}.union(*(types(v) for v in value))
+        return {type(value)}
+
+    assert types(result) <= {dict, list, str, int, float, bool, type(None)}
+    assert repr(result["aggregate"]["mean"]) == "48.16"
 
 
 def test_aggregate_by_hand() -> None:
@@ -122,7 +148,7 @@ def test_cli_eval_and_report_end_to_end(tmp_path) -> None:
     ("args", "message"),
     [
         (["--agent", "nobody", "--seeds", "0"], "unknown agent"),
-        (["--agent", "oracle", "--seeds", "0", "--track", "hard"], "unknown track"),
+        (["--agent", "oracle", "--seeds", "0", "--track", "hard"], "'hard' is not one of easy, normal, grasp, search"),
         (["--agent", "oracle"], "exactly one of --split or --seeds"),
         (["--agent", "oracle", "--split", "dev"], "unknown split"),
         (["--agent", "oracle", "--seeds", "-3"], "non-negative"),

@@ -1,5 +1,6 @@
-"""The pictures' parts: fixed depth scale, distinct grasps, labels that do not overlap, captions,
-episode maps with their marks, and the schema of the results the pictures are drawn from."""
+"""The pictures' parts: each camera's fixed depth scale, distinct grasps drawn as whole grippers
+inside their views, labels that do not overlap, captions, episode maps with their marks, and the
+schema of the results the pictures are drawn from."""
 
 from __future__ import annotations
 
@@ -10,18 +11,22 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from matplotlib.text import Text
+from matplotlib.transforms import Bbox
 from PIL import Image
 
 from pcrgn.bench import results
 from pcrgn.bench.results import stage_at, stage_times
+from pcrgn.geometry.camera import Intrinsics
+from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.house import house
 from pcrgn.sim.sensors import MAX_DEPTH
-from pcrgn.viz.frames import NO_READING, captioned, depth_colours
-from pcrgn.viz.grasps import distinct_grasps
+from pcrgn.viz.frames import DEPTH_SCALES, NO_READING, captioned, depth_colours, frame_strip
+from pcrgn.viz.grasps import distinct_grasps, grasp_figure, gripper_boxes
 from pcrgn.viz.labels import place_label
-from pcrgn.viz.topdown import goal_tables, outcome, save_episode_map
+from pcrgn.viz.topdown import PAGE_STYLE, goal_tables, outcome, save_episode_map
 
 BENCHMARK_RESULTS = sorted(Path("benchmarks/results").glob("*.json"))
 
@@ -32,6 +37,32 @@ def test_depth_has_one_fixed_scale_and_a_colour_for_no_reading() -> None:
     assert (near[0, 0] == far[0, 0]).all()  # 1 m is one colour whatever else is in view
     assert tuple(near[0, 1]) == NO_READING
     assert tuple(far[0, 1]) != NO_READING
+
+
+def _overlapping(boxes: list[Bbox]) -> bool:
+    return any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1 :])
+
+
+def _strip_scale(frame: Frame) -> tuple[np.ndarray, float]:
+    """The depth panel's pixels and the top of its colour bar, in the frame's strip."""
+    fig = frame_strip(frame)
+    panel = fig.axes[1]
+    (bar,) = panel.child_axes  # the colour bar, under the panel: its x axis runs over the scale
+    image, top = np.asarray(panel.get_images()[0].get_array()), bar.get_xlim()[1]
+    plt.close(fig)
+    return image, top
+
+
+@pytest.mark.parametrize("camera", ["head", "hand"])
+def test_each_camera_colours_depth_on_its_own_fixed_scale(camera: str) -> None:
+    depth = np.tile(np.linspace(0.3, 0.6, 40, dtype=np.float32), (30, 1))  # the hand's view of its target
+    rgb = np.zeros((30, 40, 3), np.uint8)
+    frame = Frame(camera, rgb, depth, Intrinsics.default(40, 30), np.eye(4), 0.0)
+    image, top = _strip_scale(frame)
+    assert top == DEPTH_SCALES[camera] and (image == depth_colours(depth, top)).all()
+    spread = np.abs(image[0, -1].astype(int) - image[0, 0].astype(int)).sum()  # 0.6 m against 0.3 m
+    assert (spread > 200) == (camera == "hand")  # on the head's 0-4 m the hand's view is one blue
+    assert DEPTH_SCALES["head"] == MAX_DEPTH
 
 
 def _grasps(positions: list[list[float]], rotations: list[np.ndarray]) -> GraspSet:
@@ -59,14 +90,77 @@ def test_distinct_grasps_drop_near_copies_of_a_better_grasp() -> None:
     assert distinct_grasps(grasps, scores, count=2).tolist() == [1, 2]
 
 
+def test_a_gripper_is_fingers_base_plate_and_tail_in_the_rules_dimensions() -> None:
+    grasps = _grasps([[0, 0, 0]], [np.eye(3)])  # width 0.08, height 0.02, depth 0.02; approach along x
+    fingers, _, plate, tail = gripper_boxes(grasps)[0]
+    low, high = fingers.min(axis=0), fingers.max(axis=0)
+    assert np.allclose(low, [-0.04, 0.04, -0.01]) and np.allclose(high, [0.02, 0.05, 0.01])  # 0.06 long, 0.01 wide
+    assert np.allclose(plate.min(axis=0), [-0.05, -0.05, -0.01]) and np.allclose(plate.max(axis=0), [-0.04, 0.05, 0.01])
+    assert np.isclose(tail.max(axis=0)[0], -0.05) and np.isclose(np.ptp(tail[:, 1]), 0.01)
+
+
+@pytest.fixture
+def grasp_picture():
+    """A 3 cm cloud and five distinct grasps whose grippers reach well beyond it."""
+    target = np.random.default_rng(0).uniform(-0.015, 0.015, (500, 3)) + [1.0, 2.0, 0.8]
+    down = np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])  # approach straight down
+    rotations = [_about_z(0.0), _about_z(np.pi / 2), _about_z(np.pi), down, _about_z(np.pi / 4)]
+    grasps = _grasps([[1.0, 2.0, 0.8]] * 5, rotations)
+    fig = grasp_figure(target, grasps, np.array([50.0, 40, 30, 20, 10]), target + [0, 0, -0.05])
+    yield fig, grasps
+    plt.close(fig)
+
+
+def test_every_gripper_lies_inside_both_views(grasp_picture) -> None:
+    fig, grasps = grasp_picture
+    corners = gripper_boxes(grasps).reshape(-1, 3)
+    oblique, top = fig.axes[:2]
+    for ax, limits in (
+        (oblique, (oblique.get_xlim(), oblique.get_ylim(), oblique.get_zlim())),
+        (top, (top.get_xlim(), top.get_ylim())),
+    ):
+        for axis, (low, high) in enumerate(limits):
+            assert low <= corners[:, axis].min() and corners[:, axis].max() <= high, (ax.name, axis)
+    assert len(top.collections[-1].get_paths()) == 5 * 4 * 6  # every grasp drawn: 4 boxes of 6 faces
+
+
+def _drawn_texts(fig: plt.Figure) -> list[Text]:
+    """Every text the figure shows: titles, axis labels and the tick labels inside their axis's view."""
+    texts = list(fig.texts)  # the title over the panels
+    for ax in fig.axes:
+        texts.append(ax.title)
+        for axis in (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", None)):
+            if axis is None:
+                continue
+            low, high = sorted(axis.get_view_interval())
+            ticks = zip(axis.get_majorticklocs(), axis.get_ticklabels())
+            texts += [axis.label] + [label for at, label in ticks if low - 1e-9 <= at <= high + 1e-9]
+    return [t for t in texts if t.get_visible() and t.get_text().strip()]
+
+
+def test_a_grasp_pictures_labels_do_not_overlap(grasp_picture) -> None:
+    fig, _ = grasp_picture
+    texts = _drawn_texts(fig)
+    renderer = fig.canvas.get_renderer()
+    fig.draw(renderer)  # after listing the ticks, which resets where a 3-D axes put their labels
+    assert len(texts) > 20  # the titles, the axis labels and the ticks are all measured
+    assert not _overlapping([t.get_window_extent(renderer) for t in texts])
+
+
+def test_the_replay_pages_map_text_is_readable_where_it_is_shown() -> None:
+    shown_width = 800  # pixels: the replay column of the page at its widest
+    points_to_pixels = shown_width / (72 * PAGE_STYLE.size[0])
+    sizes = (PAGE_STYLE.room, PAGE_STYLE.furniture, PAGE_STYLE.objects, PAGE_STYLE.legend, PAGE_STYLE.title)
+    assert min(sizes) * points_to_pixels >= 11
+
+
 def test_labels_that_would_overlap_are_moved_or_left_out() -> None:
     fig, ax = plt.subplots()
     labels = [place_label(ax, 0.5, 0.5, "a long label") for _ in range(20)]
     placed = [label for label in labels if label is not None]
     renderer = fig.canvas.get_renderer()
-    boxes = [label.get_window_extent(renderer) for label in placed]
     assert 1 < len(placed) < 20
-    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1 :])
+    assert not _overlapping([label.get_window_extent(renderer) for label in placed])
     plt.close(fig)
 
 

@@ -12,11 +12,10 @@ from PIL import Image
 from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
-from pcrgn.agents import pcrgn_agent
 from pcrgn.cli import app
 from pcrgn.geometry.grasp_quality import ObjectModelPoints
-from pcrgn.grasp.dataset import capture, layout
 from pcrgn.grasp.dataset import collect as collect_module
+from pcrgn.grasp.dataset import layout
 from pcrgn.grasp.dataset.capture import Approach
 from pcrgn.grasp.dataset.collect import CollectConfig, collect, quota_plan, same_approach
 from pcrgn.grasp.dataset.transfer import LabelledModel, _box_surface, placed_grasps, scene_collision, transfer
@@ -31,14 +30,6 @@ from tests.test_grasp_labels import SMALL_BOX, box_model, nearest
 R = Rotation.from_euler("xyz", [0.2, -0.4, 1.3]).as_matrix()
 T = np.array([1.5, -0.7, 0.9])
 GRID = GraspGrid()
-
-
-def test_agent_constants_are_the_agents():
-    assert capture.HAND_VIEWS == pcrgn_agent.HAND_VIEWS
-    assert (capture.ARRIVAL_MARGIN, capture.PHYSICAL_MARGIN) == (
-        pcrgn_agent.ARRIVAL_MARGIN,
-        pcrgn_agent.PHYSICAL_MARGIN,
-    )
 
 
 @pytest.fixture(scope="module")

@@ -13,13 +13,13 @@ from pcrgn.grasp.detector import GraspRequest
 from pcrgn.grasp.labels.grid import GraspGrid, farthest_points
 from pcrgn.grasp.learned import decode as decoding
 from pcrgn.grasp.learned.data import GraspPieces, ObjectGrid, PieceCloud, collate, fps, input_points, prototype_views
+from pcrgn.grasp.learned.grasp_weights import load_weights, save_weights
 from pcrgn.grasp.learned.loss import grasp_loss
 from pcrgn.grasp.learned.model import GraspNetConfig, GraspNetwork
 from pcrgn.grasp.learned.runtime import LearnedGraspDetector
 from pcrgn.grasp.learned.train import GraspTrainConfig, train
-from pcrgn.grasp.learned.weights import load_weights, save_weights
 from pcrgn.grasp.registry import DETECTORS, make_detector
-from pcrgn.weights import WeightsError, write_manifest
+from pcrgn.weights_format import WeightsError, write_manifest
 from tests.conftest import TINY_LABELS
 
 GRID = GraspGrid()
@@ -199,7 +199,7 @@ def test_detectors_side_by_side_are_scored_as_episodes_score_them(tiny_grasp_dat
     from pcrgn.geometry.grasp_quality import mean_grasp_score
     from pcrgn.grasp.dataset import layout
     from pcrgn.grasp.detector import AntipodalDetector, choose_submission
-    from pcrgn.grasp.learned.report import evaluate_detectors, piece_requests, true_model
+    from pcrgn.grasp.learned.detector_eval import evaluate_detectors, piece_requests, true_model
 
     data, *_ = tiny_grasp_data
     result = evaluate_detectors(data, {"analytic": AntipodalDetector()}, [0], limit=1)
@@ -226,7 +226,7 @@ def test_clearance_is_the_gap_to_the_nearest_point_above_the_support():
     wall point 7 cm beyond the cube's face is, at its distance to the nearest corner (7, 1 and
     0.5 cm along the axes); without one there is no clearance (None)."""
     from pcrgn.grasp.detector import GraspRequest
-    from pcrgn.grasp.learned.report import clearance
+    from pcrgn.grasp.learned.detector_eval import clearance
 
     target = np.array([[x, y, z] for x in (0.0, 0.02) for y in (0.0, 0.02) for z in (0.0, 0.02)])
     table = np.array([[0.1, 0.0, 0.0], [0.03, 0.01, 0.005]])
@@ -240,7 +240,7 @@ def test_cluttered_summary_keeps_the_pieces_near_background(tiny_grasp_data, tmp
     """Of pieces 5 cm, 20 cm and nothing away from background, only the first is cluttered; the
     picture of the most cluttered pieces is drawn for every detector."""
     from pcrgn.grasp.detector import AntipodalDetector
-    from pcrgn.grasp.learned.report import (
+    from pcrgn.grasp.learned.detector_eval import (
         _column_title,
         evaluate_detectors,
         save_detector_picture,

@@ -12,11 +12,11 @@ from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
 from pcrgn.grasp.detector import AntipodalDetector, CombinedDetector, GraspRequest
 from pcrgn.grasp.labels.driver import object_model
 from pcrgn.grasp.labels.grid import LabelSettings
+from pcrgn.grasp.learned.grasp_weights import SHIPPED, check_manifest
 from pcrgn.grasp.learned.runtime import LearnedGraspDetector
-from pcrgn.grasp.learned.weights import SHIPPED, check_manifest
 from pcrgn.grasp.registry import make_detector
 from pcrgn.sim.assets.objects import make_object
-from pcrgn.weights import manifest_path
+from pcrgn.weights_format import manifest_path
 
 TABLE = 0.75
 GOLDEN = (

@@ -1,5 +1,6 @@
-"""The challenge's socket API: the restricted unpickler, command parsing, socket-driven episodes
-scoring exactly what in-process ones score, and a server that survives broken clients."""
+"""The challenge's socket API: the restricted unpickler, command parsing, served episodes, and a
+server that survives broken clients. Socket-driven episodes scoring exactly what in-process ones
+score: tests/studies/test_mrgnc_socket.py; the fuzz run: test_mrgnc_fuzz.py."""
 
 from __future__ import annotations
 
@@ -16,8 +17,7 @@ from typer.testing import CliRunner
 from pcrgn.bench import results
 from pcrgn.cli import app
 from pcrgn.mrgnc.commands import BadCommand, parse
-from pcrgn.mrgnc.fuzz import run_fuzz
-from pcrgn.mrgnc.parity import compare, loopback
+from pcrgn.mrgnc.loopback import loopback
 from pcrgn.mrgnc.safe_pickle import RefusedPickle, loads
 from pcrgn.mrgnc.wire import read_frame
 from pcrgn.sim.world import World
@@ -93,12 +93,6 @@ def test_challenge_commands_parse_as_its_client_wrote_them() -> None:
 def _serve_with(world: World, pairs, clients, timeout: float = 5.0, track: str = "easy") -> dict:
     served = loopback(clients, pairs, world, track, timeout)
     return {(e["scene_seed"], e["episode_seed"]): e for e in served}
-
-
-@pytest.mark.parametrize(("agent", "pairs"), [("baseline", [(0, 1), (0, 2)]), ("pcrgn", [(0, 1)])])
-def test_socket_driven_episodes_score_exactly_as_in_process(world: World, agent: str, pairs) -> None:
-    report = compare(agent, pairs, world)
-    assert report["identical"] == len(pairs), report["rows"]
 
 
 def _frame(payload: bytes) -> bytes:
@@ -194,9 +188,3 @@ def test_served_results_resume_and_validate(world: World, tmp_path) -> None:
     data = results.read(out)
     assert data["agent"] == "remote" and [e["episode_seed"] for e in data["episodes"]] == [0, 1]
     assert [e["episode_seed"] for e in served] == [0, 1]
-
-
-def test_a_short_fuzz_run_finds_nothing(world: World) -> None:
-    figures = run_fuzz(connections=8, messages=20, seed=1, timeout=0.3, world=world)
-    assert figures["episodes recorded"] == 8 and figures["unexpected server errors"] == []
-    assert figures["canary files"] == 0 and figures["served afterwards: baseline scores as in process"]

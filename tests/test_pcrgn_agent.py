@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pcrgn.agents.pcrgn_agent import RECENTRE, PcrgnAgent, _best_sighting
+from pcrgn.agents.pcrgn_agent import PcrgnAgent, _best_sighting
+from pcrgn.agents.pcrgn_config import DEFAULT_CONFIG
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.geometry.frame import Frame
 from pcrgn.perception.object_map import ObservedObject
@@ -13,6 +14,8 @@ from pcrgn.perception.segmenter import Detection, GroundTruthSegmenter, Segmente
 from pcrgn.sim.robot import RobotConfig, aim_head
 
 INTRINSICS = Intrinsics(64, 48, 50.0, 50.0, 32.0, 24.0)
+SIGHTING = (DEFAULT_CONFIG.same_sighting, DEFAULT_CONFIG.recentre)
+"""`_best_sighting`'s grouping and recentring distances, as the agent passes them."""
 
 
 class _Wall(Segmenter):
@@ -128,14 +131,14 @@ def test_the_grasp_moves_to_the_object_the_hand_views_saw_best() -> None:
         (0.74, true + [0.0, 0.01, 0.0]),
         (0.31, centre - [0.01, 0.0, 0.0]),
     ]
-    assert np.allclose(_best_sighting(sightings, centre), true + [0.0, 0.005, 0.0])
+    assert np.allclose(_best_sighting(sightings, centre, *SIGHTING), true + [0.0, 0.005, 0.0])
 
 
 def test_the_grasp_stays_where_the_hand_views_saw_best_or_saw_nothing() -> None:
     centre = np.zeros(3)
     aside = np.array([0.25, 0.0, 0.0])
-    assert _best_sighting([], centre) is None
-    assert _best_sighting([(0.7, centre), (0.6, aside)], centre) is None  # the one looked at scores higher
-    near = np.array([0.9 * RECENTRE, 0.0, 0.0])
-    assert _best_sighting([(0.5, centre), (0.8, near)], centre) is None  # too near to be another object
-    assert np.allclose(_best_sighting([(0.5, centre), (0.8, aside)], centre), aside)
+    assert _best_sighting([], centre, *SIGHTING) is None
+    assert _best_sighting([(0.7, centre), (0.6, aside)], centre, *SIGHTING) is None  # the one looked at scores higher
+    near = np.array([0.9 * DEFAULT_CONFIG.recentre, 0.0, 0.0])
+    assert _best_sighting([(0.5, centre), (0.8, near)], centre, *SIGHTING) is None  # too near to be another object
+    assert np.allclose(_best_sighting([(0.5, centre), (0.8, aside)], centre, *SIGHTING), aside)

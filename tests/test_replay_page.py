@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from pcrgn.bench import results
 from pcrgn.cli import app
 from pcrgn.runner.replay import path_times
-from pcrgn.runner.report import write_report
+from pcrgn.runner.results_report import write_report
 from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.viz.replay import PLACEHOLDER, local_server
 from tests.browser import Browser, find_chromium

@@ -2,10 +2,22 @@
 
 from __future__ import annotations
 
+import itertools
+
+import matplotlib.pyplot as plt
 import pytest
 from PIL import Image
 
-from pcrgn.runner.report import category_tables, markdown_table, plot_scores, plot_time_to_find, run_folder, variant
+from pcrgn.runner.results_report import (
+    box_label,
+    category_tables,
+    markdown_table,
+    plot_scores,
+    plot_time_to_find,
+    run_folder,
+    score_figure,
+    variant,
+)
 
 
 def _results(agent: str, track: str, rules: str = "mrgnc", clock: str = "sim", segmentation: bool = True) -> dict:
@@ -57,6 +69,23 @@ def test_plots_have_one_panel_per_track_present(tmp_path) -> None:
     assert plot_time_to_find([_results("pcrgn", "grasp")], tmp_path / "none.png") == []
     for name in ("scores.png", "found.png", "none.png"):
         assert Image.open(tmp_path / name).size[0] > 300
+
+
+def test_box_labels_follow_the_tables_order_and_do_not_overlap() -> None:
+    files = [
+        _results("pcrgn", "easy"),
+        _results("examples.tiny_agent:TinyAgent", "easy"),
+        _results("my_agents.search_first:SearchFirstAgent", "easy", clock="realtime"),
+        _results("baseline", "easy"),
+    ]
+    fig, _ = score_figure(files)
+    fig.canvas.draw()
+    labels = fig.axes[0].get_xticklabels()
+    assert [label.get_text() for label in labels] == [box_label(variant(d)) for d in files]  # as the table's rows
+    assert box_label(variant(files[2])) == "my_agents.search_first:\nSearchFirstAgent\n(realtime)"
+    boxes = [label.get_window_extent() for label in labels]
+    assert not any(a.overlaps(b) for a, b in itertools.pairwise(boxes))
+    plt.close(fig)
 
 
 def test_category_tables_average_each_target_per_run() -> None:

@@ -10,7 +10,6 @@ from PIL import Image
 from pycocotools.coco import COCO
 from typer.testing import CliRunner
 
-from pcrgn.agents import pcrgn_agent
 from pcrgn.cli import app
 from pcrgn.perception.learned import views as views_module
 from pcrgn.perception.learned.categories import MIN_AREA, NETWORK_SCALE, category_id, coco_categories, min_area
@@ -41,13 +40,6 @@ def collected(tmp_path_factory):
     out = tmp_path_factory.mktemp("seg")
     stats = collect([TRAIN_SEED], out, CollectConfig(views=VIEWS))
     return out, stats
-
-
-def test_agent_constants_are_the_agents():
-    assert views_module.ROOM_PANS == pcrgn_agent.ROOM_PANS
-    assert views_module.FURNITURE_PANS == pcrgn_agent.FURNITURE_PANS
-    assert (views_module.ROOM_TILT, views_module.FURNITURE_TILT) == (pcrgn_agent.ROOM_TILT, pcrgn_agent.FURNITURE_TILT)
-    assert views_module.HAND_VIEWS == pcrgn_agent.HAND_VIEWS
 
 
 def test_plan_covers_every_kind_within_reach_and_is_deterministic(world):

@@ -16,8 +16,8 @@ from pcrgn.perception.learned.collect import iter_scene_views
 from pcrgn.perception.learned.postprocess import mirrored
 from pcrgn.perception.learned.quantize import int8_path
 from pcrgn.perception.learned.runtime import BACKENDS, LearnedSegmenter
+from pcrgn.perception.learned.segmenter_weights import SHIPPED, check_manifest, manifest_path
 from pcrgn.perception.learned.verifier import SHIPPED_VERIFIER, load_verifier
-from pcrgn.perception.learned.weights import SHIPPED, check_manifest, manifest_path
 from pcrgn.perception.registry import shared_segmenter
 from pcrgn.runner.run import EvalConfig, run_episode
 from pcrgn.sim.world import World

@@ -12,14 +12,21 @@ from typer.testing import CliRunner
 
 from pcrgn.cli import app
 from pcrgn.perception.learned.collect import CollectConfig, collect, scene_views
+from pcrgn.perception.learned.data import collected_views
 from pcrgn.perception.learned.loss import LossConfig
 from pcrgn.perception.learned.model import YolactConfig
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, PostprocessConfig, merge_scales
 from pcrgn.perception.learned.quantize import AP_TOLERANCE, int8_path
-from pcrgn.perception.learned.report import collected_views, export
 from pcrgn.perception.learned.runtime import LearnedSegmenter, export_onnx
+from pcrgn.perception.learned.segmenter_eval import export
+from pcrgn.perception.learned.segmenter_weights import (
+    WeightsError,
+    load_weights,
+    manifest_path,
+    save_weights,
+    write_manifest,
+)
 from pcrgn.perception.learned.train import TrainConfig, train
-from pcrgn.perception.learned.weights import WeightsError, load_weights, manifest_path, save_weights, write_manifest
 
 SMALL = YolactConfig(width=8, fpn_channels=16, num_prototypes=4)
 
@@ -159,7 +166,7 @@ def test_an_8_bit_graph_is_calibrated_scored_and_never_left_beside_other_weights
     with pytest.raises(WeightsError, match="truncated or replaced"):
         LearnedSegmenter(shipped, backend="onnxruntime-int8")
 
-    monkeypatch.setattr("pcrgn.perception.learned.report.AP_TOLERANCE", -1.0)  # no 8-bit graph agrees
+    monkeypatch.setattr("pcrgn.perception.learned.segmenter_eval.AP_TOLERANCE", -1.0)  # no 8-bit graph agrees
     refused = export(trained_weights, tmp_path, images, "refused", int8_views=views)
     assert not refused["int8"]["agree"] and refused["backend"] in ("torch", "onnxruntime")
     export(trained_weights, tmp_path, images, "float only")

@@ -16,7 +16,6 @@ from typer.testing import CliRunner
 from pcrgn.cli import app
 from pcrgn.perception.learned.categories import OBJECT_IDS, SEG_CATEGORIES
 from pcrgn.perception.learned.coco import decode_mask, encode_mask
-from pcrgn.perception.learned.collect import CollectConfig, collect
 from pcrgn.perception.learned.crops import (
     CROP_SIZE,
     LABELS,
@@ -27,11 +26,12 @@ from pcrgn.perception.learned.crops import (
     mask_extent,
     window,
 )
+from pcrgn.perception.learned.data import collected_views
 from pcrgn.perception.learned.model import Yolact, YolactConfig
 from pcrgn.perception.learned.postprocess import Instances, PostprocessConfig
 from pcrgn.perception.learned.quantize import int8_path
-from pcrgn.perception.learned.report import collected_views
 from pcrgn.perception.learned.runtime import LearnedSegmenter
+from pcrgn.perception.learned.segmenter_weights import SHIPPED, WeightsError, manifest_path, save_weights
 from pcrgn.perception.learned.verifier import (
     Fusion,
     Verifier,
@@ -45,7 +45,6 @@ from pcrgn.perception.learned.verifier import (
     save_verifier,
     train_verifier,
 )
-from pcrgn.perception.learned.weights import SHIPPED, WeightsError, manifest_path, save_weights
 
 SCISSORS, SCREWDRIVER = SEG_CATEGORIES.index("scissors"), SEG_CATEGORIES.index("screwdriver")
 TABLE = SEG_CATEGORIES.index("table")
@@ -264,13 +263,6 @@ class TruthAndAFalseOne:
         classes = [a["category_id"] - 1 for a in objects] + [2]
         boxes = np.zeros((len(masks), 4), np.float32)
         return Instances(boxes, np.array(classes), np.full(len(masks), 0.7, np.float32), np.stack(masks))
-
-
-@pytest.fixture(scope="module")
-def two_views(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("views")
-    collect([0], folder, CollectConfig(views=2, scale=1))
-    return folder
 
 
 def test_the_harvest_labels_true_and_false_detections(two_views, tmp_path) -> None:

@@ -14,10 +14,10 @@ from pcrgn.geometry.transforms import transform_points
 from pcrgn.sim.house import house
 from pcrgn.sim.manipulation import CLOSE_SPEED
 from pcrgn.sim.planner import UnreachableGoal, nearest_reachable
+from pcrgn.sim.replies import PlacementError, SegmentationRefused
 from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, ReachError, RobotConfig
 from pcrgn.sim.scene import build_scene
-from pcrgn.sim.sensors import SegmentationRefused
-from pcrgn.sim.world import PlacementError, World, WorldConfig
+from pcrgn.sim.world import World, WorldConfig
 from tests.conftest import SMALL_CAMERA
 
 

@@ -22,3 +22,8 @@ class Agent(ABC):
     @abstractmethod
     def run(self, client: Client) -> None:
         """Drive one episode to its end (or until it gives up)."""
+
+    def provenance(self) -> dict[str, str | None]:
+        """What the results file records of what this agent runs with, such as its weights' hashes:
+        a run resumes a file only when they match. None of it by default."""
+        return {}

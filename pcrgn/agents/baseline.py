@@ -15,6 +15,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pcrgn.agents.base import Agent
+from pcrgn.agents.shipped_weights import grasp_detector_weights
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import make_pose
@@ -48,8 +49,13 @@ class BaselineAgent(Agent):
         """`detector`: a registered grasp detector to grasp with instead of the top-down grasps
         (the organisers' baseline used Contact-GraspNet); its first `TOP_GRASPS` are submitted."""
         self.segmenter = GroundTruthSegmenter()
+        self.detector_spec = detector
         self.detector = shared_detector(detector) if detector is not None else None
         self.rng = np.random.default_rng(0)
+
+    def provenance(self) -> dict[str, str | None]:
+        """The grasp network's digest when its detector has one; nothing for its top-down grasps."""
+        return grasp_detector_weights(self.detector_spec) if self.detector_spec is not None else {}
 
     def run(self, client: Client) -> None:
         self.client = client

@@ -23,9 +23,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pcrgn.agents.base import Agent
+from pcrgn.agents.pcrgn_config import DEFAULT_CONFIG, PcrgnConfig
+from pcrgn.agents.shipped_weights import grasp_detector_weights, segmenter_weights
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.frame import Frame
-from pcrgn.geometry.transforms import make_pose
 from pcrgn.grasp.detector import (
     GraspDetector,
     GraspRequest,
@@ -43,43 +44,16 @@ from pcrgn.perception.registry import check_segmenter, shared_segmenter
 from pcrgn.perception.segmenter import Detection, Segmenter
 from pcrgn.search.priors import load_priors
 from pcrgn.search.rspc import RSPC, approach_pose
+from pcrgn.search.viewpoints import (
+    HAND_RANGE,
+    MIN_VIEW_POINTS,
+    SCENE_RADIUS,
+    TARGET_RADIUS,
+    hand_view_poses,
+)
 from pcrgn.sim.navigation import cell_centres, closest_pose, facing
 from pcrgn.sim.planner import UnreachableGoal
 from pcrgn.sim.robot import ReachError, aim_head, base_pose, grasps_within_reach
-
-ROOM_PANS = (0.0, 0.8, 1.6, 2.4, -0.8, -1.6, -2.4)
-FURNITURE_PANS = (0.0, 0.7, -0.7)
-ROOM_TILT, FURNITURE_TILT = 0.45, 0.65
-ARRIVAL_MARGIN = 0.3
-"""Stay this far inside the search radius when approaching the target (m)."""
-PHYSICAL_MARGIN = 0.55
-"""Under physical rules, how far inside the search radius the robot stops, when it can (m)."""
-PLACE_DISTANCE = 1.1
-"""How close (2-D) to the goal table the robot stops to place (m); the rule allows 1.5."""
-CONFIRM_DISTANCE = 0.15
-"""A close look confirms an object of the map when a detection of its category comes this near
-its cloud (m)..."""
-CONFIRM_SCORE = 0.2
-"""...at a score of at least this, below the map's own bar (the segmenter's 0.3): from close up,
-the true targets of val episodes scored 0.29-0.86 and the false ones 0-0.18."""
-HIDDEN = 0.2
-"""A close look that sees under this fraction of the object's map points where they fall in its
-frame (the rest lie behind something nearer) cannot tell: the far views' sighting stands."""
-PLACE_TRIES = 8
-"""Tables tried or rooms entered at most while placing."""
-HAND_VIEWS = ((0.0, 0.28, 0.16), (1.0, 0.25, 0.16), (-1.0, 0.25, 0.16), (np.pi, 0.25, 0.12))
-"""Hand-camera viewpoints around the target: (turn about it from the robot's side, rad;
-height above it, m; distance out from it, m). The last looks back from beyond the target,
-at faces the robot's side cannot see."""
-
-
-SIGHTING_RADIUS = 0.4
-"""m: the hand views' detections of the target's category this close to where they look are
-compared (`_best_sighting`)..."""
-SAME_SIGHTING = 0.08
-"""...those whose centroids lie this close together are one object..."""
-RECENTRE = 0.1
-"""...and the grasp moves to another one only if it lies this far from the first."""
 
 
 @dataclass
@@ -95,15 +69,17 @@ class HandViews:
     sightings: list[tuple[float, np.ndarray]]
 
 
-def _best_sighting(sightings: list[tuple[float, np.ndarray]], centre: np.ndarray) -> np.ndarray | None:
+def _best_sighting(
+    sightings: list[tuple[float, np.ndarray]], centre: np.ndarray, same: float, recentre: float
+) -> np.ndarray | None:
     """Where the hand views saw the target's category with the highest score, grouping sightings
-    less than `SAME_SIGHTING` apart as one object: its mean centroid, when it is at least
-    `RECENTRE` from `centre` (the object they looked at); None when the best is that one, or
+    less than `same` apart as one object: its mean centroid, when it is at least `recentre` from
+    `centre` (the object they looked at); None when the best is that one, or
     when they saw none. A false detection that the head views confirmed is often seen from
     close up beside the true object, which scores higher there."""
     groups: list[list[np.ndarray]] = []
     for _, point in sorted(sightings, key=lambda sighting: -sighting[0]):
-        group = next((g for g in groups if np.linalg.norm(g[0] - point) < SAME_SIGHTING), None)
+        group = next((g for g in groups if np.linalg.norm(g[0] - point) < same), None)
         if group is None:
             groups.append([point])
         else:
@@ -111,7 +87,7 @@ def _best_sighting(sightings: list[tuple[float, np.ndarray]], centre: np.ndarray
     if not groups:
         return None
     best = np.mean(groups[0], axis=0)
-    return best if np.linalg.norm(best - centre) >= RECENTRE else None
+    return best if np.linalg.norm(best - centre) >= recentre else None
 
 
 class PcrgnAgent(Agent):
@@ -123,24 +99,27 @@ class PcrgnAgent(Agent):
         self,
         segmenter: Segmenter | str | None = None,
         detector: GraspDetector | str | None = None,
-        cluster: bool = True,
-        seed: int = 0,
+        config: PcrgnConfig = DEFAULT_CONFIG,
     ):
         """`segmenter`: a Segmenter, a registered name, or None for the track's own: ground truth
         where the track gives masks, the learned segmenter where it does not. `detector`: a
         GraspDetector, a registered name, or None for `DEFAULT_DETECTOR` (the analytic candidates
-        merged with the shipped network's, re-ranked)."""
+        merged with the shipped network's, re-ranked). `config`: the tuned constants (`PcrgnConfig`)."""
         self.segmenter_choice = check_segmenter(segmenter) if isinstance(segmenter, str) else segmenter
         if isinstance(detector, GraspDetector):
             self.detector = detector
         else:
             self.detector = shared_detector(detector or DEFAULT_DETECTOR)
-        self.cluster = cluster
-        self.seed = seed
+        self.config = config
+
+    def provenance(self) -> dict[str, str | None]:
+        """The shipped segmenter's, verifier's and grasp network's digests and the segmenter's
+        backend, recorded whichever of them the track and the detector use."""
+        return segmenter_weights() | grasp_detector_weights()
 
     def reset(self, task) -> None:
         super().reset(task)
-        self.rng = np.random.default_rng([self.seed, task.scene_seed, task.episode_seed])
+        self.rng = np.random.default_rng([self.config.seed, task.scene_seed, task.episode_seed])
         self.rejected: set[int] = set()
         """Keys of map objects a close look did not confirm."""
 
@@ -148,7 +127,7 @@ class PcrgnAgent(Agent):
     def run(self, client: Client) -> None:
         self.client = client
         self.segmenter = self._segmenter_for(client)
-        self.perception = Perception(self.segmenter, cluster=self.cluster)
+        self.perception = Perception(self.segmenter, cluster=self.config.cluster)
         self.costmap = client.cost_map()
         self.rooms = client.rooms()
         target = self.navigate()
@@ -163,10 +142,10 @@ class PcrgnAgent(Agent):
         room = self.rooms[self.task.target_room]
         search = RSPC(self.task.target_category, room, load_priors(), self.costmap)
         if self._inside(self._xy(), room):
-            self.look_around(ROOM_PANS, ROOM_TILT)
+            self._look_around_room()
         else:
             self._enter(room)
-        while self.client.time_left() > 60:
+        while self.client.time_left() > self.config.search_reserve:
             target = self._target(room)
             if target is not None and self._approach(target):
                 if self._close_look(target, hidden_stands=True) is not None:
@@ -181,10 +160,10 @@ class PcrgnAgent(Agent):
                 self.client.move_to(goal.x, goal.y, goal.yaw)
             except UnreachableGoal:
                 continue
-            self.look_around(
-                ROOM_PANS if goal.reason == "explore" else FURNITURE_PANS,
-                ROOM_TILT if goal.reason == "explore" else FURNITURE_TILT,
-            )
+            if goal.reason == "explore":
+                self._look_around_room()
+            else:
+                self.look_around(self.config.furniture_pans, self.config.furniture_tilt)
         return self._target(room) or self._last_resort(room)
 
     def grasp(self, target: ObservedObject) -> float:
@@ -193,7 +172,7 @@ class PcrgnAgent(Agent):
         one they looked at (only a learned segmenter's sightings are weighed), they look again at
         that one."""
         views = self._hand_views(target.centroid)
-        elsewhere = _best_sighting(views.sightings, target.centroid)
+        elsewhere = _best_sighting(views.sightings, target.centroid, self.config.same_sighting, self.config.recentre)
         if elsewhere is not None:
             views = self._hand_views(elsewhere)
         target = self._target(self.rooms[self.task.target_room]) or target
@@ -228,8 +207,8 @@ class PcrgnAgent(Agent):
         self.client.stow_hand()
         room = self.rooms[self.task.goal_room]
         entered = 0
-        for _ in range(PLACE_TRIES):
-            if entered == 3:
+        for _ in range(self.config.place_tries):
+            if entered == self.config.place_room_entries:
                 break
             tables = [
                 t
@@ -243,7 +222,7 @@ class PcrgnAgent(Agent):
                     if seen is None:
                         self.rejected.add(table.key)
                         continue
-                    if not self.segmenter.needs_ground_truth and not self._within(seen, PLACE_DISTANCE):
+                    if not self.segmenter.needs_ground_truth and not self._within(seen, self.config.place_distance):
                         self._go_near_table(seen, room)  # the close look's table, not the far view's
                     return self.client.request_place()
             self._enter(room, explore=entered)
@@ -261,6 +240,9 @@ class PcrgnAgent(Agent):
         for pan in pans:
             self.client.look(pan, tilt)
             self._observe("head")
+
+    def _look_around_room(self) -> None:
+        self.look_around(self.config.room_pans, self.config.room_tilt)
 
     def _observe(self, camera: str) -> tuple[Frame, list[Detection]]:
         """Capture a frame, segment it once, and fuse what it shows into the object map."""
@@ -297,66 +279,57 @@ class PcrgnAgent(Agent):
         detections) `obj`'s own points, without a look; with a learned segmenter, the head looks
         straight at the object and its candidate detections of that category are tested. With
         `hidden_stands` (a target, not a table: a table's far cloud can hold stray points), when
-        something nearer hides the object from here (`HIDDEN`) the look cannot tell and `obj`'s
-        own points are returned."""
+        something nearer hides the object from here (`PcrgnConfig.hidden`) the look cannot tell
+        and `obj`'s own points are returned."""
         if self.segmenter.needs_ground_truth:
             return obj.points
         self.client.look(*aim_head(self.client.base_pose(), obj.centroid, self.client.robot))
         frame, _ = self._observe("head")
         valid = np.isfinite(frame.depth)
-        for detection in self.segmenter.candidates(frame, CONFIRM_SCORE):
+        for detection in self.segmenter.candidates(frame, self.config.confirm_score):
             if detection.category == obj.category:
                 cloud = masked_cloud(frame, detection.mask & valid)
-                if len(cloud) and obj.tree.query(cloud)[0].min() < CONFIRM_DISTANCE:
+                if len(cloud) and obj.tree.query(cloud)[0].min() < self.config.confirm_distance:
                     return cloud[dominant_cluster(cloud)] if len(cloud) >= 30 else cloud
         if not hidden_stands:
             return None
         in_frame, seen = visible_points(frame, obj.points)
-        return obj.points if in_frame and seen < HIDDEN * in_frame else None
+        return obj.points if in_frame and seen < self.config.hidden * in_frame else None
 
     def _hand_views(self, centre: np.ndarray) -> HandViews:
-        """Look at the target at `centre` with the hand camera from several sides (the far one
-        included, reaching over it). Each view gives the target's cloud with normals oriented to
-        that camera, and the points around it that are not the target (for the collision check)."""
+        """Look at the target at `centre` with the hand camera from several sides (`HAND_VIEWS` of
+        `search.viewpoints`, the far one included, reaching over it). Each view gives the target's
+        cloud with normals oriented to that camera, and the points around it that are not the
+        target (for the collision check)."""
         x, y, _ = self.client.base_pose()
-        back = np.array([x - centre[0], y - centre[1]])
-        back /= max(np.linalg.norm(back), 1e-9)
         views = HandViews([], [], [], [], [])
-        for turn, height, distance in HAND_VIEWS:
-            c, s = np.cos(turn), np.sin(turn)
-            side = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1], 0.0])
-            eye = centre + np.array([0.0, 0.0, height]) + distance * side
-            approach = (centre - eye) / np.linalg.norm(centre - eye)
-            closing = np.cross(approach, [0.0, 0.0, 1.0])
-            closing /= np.linalg.norm(closing)
+        for pose in hand_view_poses(centre, (x, y)):
             try:
-                self.client.move_hand(
-                    make_pose(np.stack([approach, closing, np.cross(approach, closing)], axis=1), eye)
-                )
+                self.client.move_hand(pose)
             except ReachError:
                 continue
             frame, detections = self._observe("hand")
-            near = np.isfinite(frame.depth) & (frame.depth < 1.0)
+            near = np.isfinite(frame.depth) & (frame.depth < HAND_RANGE)
             wanted = [d for d in detections if d.category == self.task.target_category]
             mask = np.logical_or.reduce([d.mask for d in wanted]) if wanted else np.zeros_like(near)
             views.sightings += self._sightings(frame, wanted, near, centre)
             cloud = masked_cloud(frame, near & mask)
-            cloud = cloud[np.linalg.norm(cloud - centre, axis=1) < 0.2]
-            if len(cloud) >= 30:
+            cloud = cloud[np.linalg.norm(cloud - centre, axis=1) < TARGET_RADIUS]
+            if len(cloud) >= MIN_VIEW_POINTS:
                 cloud = cloud[dominant_cluster(cloud)]
                 views.points.append(cloud)
                 views.normals.append(estimate_normals(cloud, viewpoint=frame.pose[:3, 3]))
                 views.cameras.append(frame.pose)
             others = masked_cloud(frame, near & ~mask)
-            views.scene.append(others[np.linalg.norm(others - centre, axis=1) < 0.25])
+            views.scene.append(others[np.linalg.norm(others - centre, axis=1) < SCENE_RADIUS])
         return views
 
     def _sightings(
         self, frame: Frame, detections: list[Detection], valid: np.ndarray, centre: np.ndarray
     ) -> list[tuple[float, np.ndarray]]:
         """(score, centroid) of each detection whose cloud (pixels in `valid`) is centred within
-        `SIGHTING_RADIUS` of `centre`; none with ground-truth masks, which have no false
-        detections to weigh."""
+        `PcrgnConfig.sighting_radius` of `centre`; none with ground-truth masks, which have no
+        false detections to weigh."""
         if self.segmenter.needs_ground_truth:
             return []
         found = []
@@ -364,7 +337,7 @@ class PcrgnAgent(Agent):
             cloud = masked_cloud(frame, valid & detection.mask)
             if len(cloud):
                 middle = cloud.mean(axis=0)
-                if np.linalg.norm(middle - centre) < SIGHTING_RADIUS:
+                if np.linalg.norm(middle - centre) < self.config.sighting_radius:
                     found.append((detection.score, middle))
         return found
 
@@ -390,8 +363,8 @@ class PcrgnAgent(Agent):
         radius = self.client.rules.search_radius
         pose = None
         if self.client.rules.physical:  # stand closer, so the arm reaches the grasp
-            pose = approach_pose(self.costmap, target.centroid, self._xy(), radius, PHYSICAL_MARGIN)
-        pose = pose or approach_pose(self.costmap, target.centroid, self._xy(), radius, ARRIVAL_MARGIN)
+            pose = approach_pose(self.costmap, target.centroid, self._xy(), radius, self.config.physical_margin)
+        pose = pose or approach_pose(self.costmap, target.centroid, self._xy(), radius, self.config.arrival_margin)
         if pose is None:
             return False
         self.client.move_to(*pose)
@@ -409,15 +382,15 @@ class PcrgnAgent(Agent):
             return
         centre = ((room[0] + room[2]) / 2, (room[1] + room[3]) / 2)
         self.client.move_to(goal[0], goal[1], facing(goal, centre))
-        self.look_around(ROOM_PANS, ROOM_TILT)
+        self._look_around_room()
 
     def _go_near_table(self, points: np.ndarray, room) -> bool:
-        """Stop within PLACE_DISTANCE of a table's points. With a learned segmenter, inside the
-        goal room: a learned table's cloud can carry stray points along a wall, and a stop
-        beside them on the wall's other side was 2.5 m from the table (val episodes)."""
+        """Stop within `PcrgnConfig.place_distance` of a table's points. With a learned segmenter,
+        inside the goal room: a learned table's cloud can carry stray points along a wall, and a
+        stop beside them on the wall's other side was 2.5 m from the table (val episodes)."""
         xs, ys = cell_centres(self.costmap)
         gap, _ = cKDTree(points[::5, :2]).query(np.stack([xs.ravel(), ys.ravel()], axis=1))
-        accept = gap.reshape(xs.shape) < PLACE_DISTANCE
+        accept = gap.reshape(xs.shape) < self.config.place_distance
         if not self.segmenter.needs_ground_truth:
             accept &= self._cells_inside(xs, ys, room)
         goal = closest_pose(self.costmap, self._xy(), accept)

@@ -1,4 +1,4 @@
 """The benchmark's rules: MRGNC tasks, the episode state machine and its scores, the protocol
-agents speak, results files, and a study of the metric (`fc_agreement`). Nothing here imports
-an agent or a method: `pcrgn.runner` runs agents against these rules.
+agents speak, and results files. Nothing here imports an agent or a method: `pcrgn.runner` runs
+agents against these rules.
 """

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pcrgn.bench.protocol import EpisodeOver
 from pcrgn.bench.rules import CLOCKS, Rules, check_choice
 from pcrgn.bench.tasks import Task
 from pcrgn.geometry.frame import Frame
@@ -32,8 +33,9 @@ from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import make_pose
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.planner import UnreachableGoal, path_distances, path_length, plan_path
+from pcrgn.sim.replies import Move, PlacementError
 from pcrgn.sim.robot import ReachError
-from pcrgn.sim.world import Move, PlacementError, World
+from pcrgn.sim.world import World
 
 START_NAV, START_GSP, START_NAV_GOAL, FINISHED, FAILED = (
     "START_NAV",
@@ -58,10 +60,6 @@ def _request(method: Callable) -> Callable:
             self._end()
 
     return request
-
-
-class EpisodeOver(RuntimeError):
-    """A request arrived after the episode ended (finished, failed or killed)."""
 
 
 @dataclass

@@ -1,15 +1,22 @@
 """What an agent may call: the MRGNC requests, and nothing of the simulator's internals.
 
-A privileged agent (the oracle) also gets `PrivilegedView`, and its results say so.
+`Client` states every request with its result types; agents are written against it. Two
+clients implement it: `episode_client.EpisodeClient`, bound to an in-process episode, and
+`pcrgn.mrgnc.client.RemoteClient`, each call a request to `pcrgn serve`. Nothing here imports
+MuJoCo, so an agent that only talks to a server needs no simulator.
+
+A refused request raises and changes nothing: `ReachError` (a hand pose out of the arm's reach),
+`UnreachableGoal` (no path), `SegmentationRefused`, `PlacementError` or `ValueError` (bad input);
+any request after the episode's end raises `EpisodeOver`. A privileged agent (the oracle) also
+gets `PrivilegedView`, and its results say so.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
-from pcrgn.bench.episode import Episode
 from pcrgn.bench.rules import Rules
 from pcrgn.bench.tasks import Task
 from pcrgn.geometry.frame import Frame
@@ -17,120 +24,97 @@ from pcrgn.geometry.grasps import GraspSet
 from pcrgn.sim.assets.objects import ObjectModel
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.house import HouseSpec
-from pcrgn.sim.planner import plan_path
+from pcrgn.sim.replies import Move
 from pcrgn.sim.robot import RobotConfig
-from pcrgn.sim.world import Move
 
 
-class PrivilegedView:
+class EpisodeOver(RuntimeError):
+    """A request arrived after the episode ended (finished, failed or killed)."""
+
+
+class PrivilegedView(Protocol):
     """Ground truth for reference agents: the house, the target's pose and its model."""
 
-    def __init__(self, episode: Episode):
-        self._episode = episode
-
     @property
-    def house(self) -> HouseSpec:
-        return self._episode.world.house
+    def house(self) -> HouseSpec: ...
 
     def target_pose(self) -> np.ndarray:
-        return self._episode.target_pose()
+        """The target's current 4x4 pose in the world."""
 
     @property
-    def target_model(self) -> ObjectModel:
-        return self._episode.world.scene.object_models[self._episode.target_index]
+    def target_model(self) -> ObjectModel: ...
 
 
-class Client:
-    """The agent's side of the protocol, bound to one episode."""
-
-    def __init__(self, episode: Episode, privileged: bool = False, observer: Callable[[Frame], None] | None = None):
-        self._episode = episode
-        self._privileged = PrivilegedView(episode) if privileged else None
-        self._observer = observer
-        """Called with every frame the agent receives (the demo records them)."""
+class Client(Protocol):
+    """The agent's side of the protocol, for one episode."""
 
     @property
-    def task(self) -> Task:
-        return self._episode.task
+    def task(self) -> Task: ...
 
     @property
     def robot(self) -> RobotConfig:
         """The robot's geometry and arm limits (what an agent knows of its own body)."""
-        return self._episode.world.config.robot
 
     @property
-    def rules(self) -> Rules:
-        return self._episode.rules
+    def rules(self) -> Rules: ...
 
     def rooms(self) -> dict[str, tuple[float, float, float, float]]:
         """Each room's floor rectangle (xmin, ymin, xmax, ymax): the map's room labels."""
-        return {room.name: room.bounds for room in self._episode.world.house.rooms}
 
     @property
     def segmentation_allowed(self) -> bool:
-        return self._episode.segmentation
+        """Whether `sensors` may be asked for ground-truth segmentation in this episode."""
 
     @property
     def state(self) -> str:
         """The episode's state: START_NAV, START_GSP, START_NAV_GOAL, FINISHED or FAILED."""
-        return self._episode.log.state
 
     @property
     def failure(self) -> str | None:
         """Why the episode failed, once it has (the referee's reason), else None."""
-        return self._episode.log.failure
 
     def time(self) -> float:
         """Elapsed episode time on the episode's clock (s)."""
-        return self._episode.now()
 
     def time_left(self) -> float:
         """Seconds left before the time terms reach 0."""
-        return self._episode.rules.time_budget - self._episode.now()
 
     def sensors(self, camera: str, segmentation: bool = False) -> Frame:
-        frame = self._episode.sensors(camera, segmentation)
-        if self._observer is not None:
-            self._observer(frame)
-        return frame
+        """An RGB-D frame of the "head" or "hand" camera, with instance masks when asked and allowed."""
 
     def cost_map(self) -> CostMap:
-        return self._episode.cost_map()
+        """The house's occupancy grid, inflated by the robot's radius."""
 
     def base_pose(self) -> tuple[float, float, float]:
-        return self._episode.base_pose()
+        """The base's (x, y, yaw) in the world."""
 
     def head(self) -> tuple[float, float]:
-        return self._episode.world.head
+        """The head's (pan, tilt) in radians."""
 
     def plan_path(self, goal_xy: tuple[float, float]) -> np.ndarray:
         """The challenge's planner, queried without moving: (K, 2) waypoints from the base."""
-        x, y, _ = self._episode.world.base
-        return plan_path(self._episode.world.cost_map(), (x, y), goal_xy)
 
     def move_to(self, x: float, y: float, yaw: float) -> Move:
-        return self._episode.move_to(x, y, yaw)
+        """Drive the planner's path to (x, y) and turn to `yaw`."""
 
     def look(self, pan: float, tilt: float) -> float:
-        return self._episode.look(pan, tilt)
+        """Point the head; the seconds it took."""
 
     def move_hand(self, pose: np.ndarray) -> float:
-        return self._episode.move_hand(pose)
+        """Move the hand to a 4x4 world pose within the arm's reach; the seconds it took."""
 
     def stow_hand(self) -> float:
-        return self._episode.stow_hand()
+        """Bring the hand back to its rest pose; the seconds it took."""
 
     def declare_arrival(self) -> bool:
-        return self._episode.declare_arrival()
+        """Say the robot is at the target: True when within the search radius."""
 
     def submit_grasps(self, grasps: GraspSet | np.ndarray, frame: str = "world") -> float:
-        return self._episode.submit_grasps(grasps, frame)
+        """Submit ranked grasps in the "world", "head" or "hand" frame; the grasp score."""
 
     def request_place(self) -> bool:
-        return self._episode.request_place()
+        """Ask to place the object: True when within the place radius of a goal-room table."""
 
     @property
     def privileged(self) -> PrivilegedView:
-        if self._privileged is None:
-            raise PermissionError("this agent is not privileged: ground truth is for the oracle only")
-        return self._privileged
+        """Ground truth; PermissionError unless the agent is privileged."""

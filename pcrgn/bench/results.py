@@ -1,9 +1,19 @@
 """Results files: written as each episode finishes, resumable, with an aggregate.
 
-A results file is JSON: the run's configuration (agent, track, rules, clock, segmentation),
-the episodes (each with its seeds and every score term), and `aggregate` over the totals
-(`mean`, `std`, `ci95`, `n`) and the mean of each term. It is rewritten atomically after
-every episode, so an interrupted run loses nothing and resumes where it stopped.
+A results file is JSON: the run's configuration (agent, track, rules, clock, segmentation, the
+agent's modules and options), what the agent reports of its weights (`agent_provenance`), the
+rules version, the session's `provenance`, the episodes (each with its seeds and every score
+term), and `aggregate` over the totals (`mean`, `std`, `ci95`, `n`) and the mean of each term.
+It is rewritten atomically after every episode, so an interrupted run loses nothing and resumes
+where it stopped.
+
+A rerun resumes a file only when everything above the episodes matches but the `provenance`:
+the date, the machine and the commit describe the session that last wrote the file, and the
+library versions (MuJoCo, torch, Ray, Python) are recorded to be compared, not enforced, so a
+run can be finished on another machine. What changes the scores is checked: the rules version,
+the agent's options and its weights. Files from before these fields were recorded (they hold
+`weights` at the top level, or nothing of the kind) still load, validate and report, but are
+not resumed.
 
 `results.schema.json` (next to this module) is the JSON Schema of the file: every field with
 its unit and meaning. `validate` checks a file against it before it is resumed or reported.
@@ -20,6 +30,8 @@ from pathlib import Path
 import jsonschema
 
 TERMS = ("search", "grasp", "place", "spl", "t_search", "compute_s")
+UNCHECKED = ("provenance",)
+"""Header keys that describe the session rather than the run: a resume does not compare them."""
 SCHEMA_PATH = Path(__file__).with_name("results.schema.json")
 
 
@@ -84,16 +96,18 @@ def aggregate(episodes: list[dict]) -> dict:
 
 
 def load(path: Path, header: dict) -> list[dict]:
-    """The episodes already in `path` for this configuration ([] when the file is new)."""
+    """The episodes already in `path` for this configuration ([] when the file is new); ValueError
+    (one line) naming what differs when it holds another run (`UNCHECKED` keys aside)."""
     if not path.exists():
         return []
     try:
         data = read(path)
     except ValueError as error:
         raise ValueError(f"{error}; move it away or pick another --out") from None
-    stored = {key: data.get(key) for key in header}
-    if stored != header:
-        differs = ", ".join(f"{k} {stored[k]!r} (this run: {header[k]!r})" for k in header if stored[k] != header[k])
+    checked = {key: value for key, value in header.items() if key not in UNCHECKED}
+    stored = {key: data.get(key) for key in checked}
+    if stored != checked:
+        differs = ", ".join(f"{k} {stored[k]!r} (this run: {v!r})" for k, v in checked.items() if stored[k] != v)
         raise ValueError(f"{path} holds a different run ({differs}); pick another --out to keep it")
     return list(data["episodes"])
 

@@ -11,6 +11,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+RULES_VERSION = "mrgnc-2023+pcrgn-3"
+"""The scoring's version, recorded in every results file: the challenge's rules (MRGNC 2023,
+docs/rules.md) and this project's revision of their metric and rules, the third (2026-12-16:
+the physical rules' fingers close at a bounded speed; docs/history.md, "Rules and metric").
+Bump the revision with any change that scores the same episode differently: a run resumes a
+file only under the rules it was started with."""
+
 TRACKS = ("easy", "normal", "grasp", "search")
 RULES = ("mrgnc", "physical")
 CLOCKS = ("realtime", "sim")

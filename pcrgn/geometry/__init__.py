@@ -1,1 +1,2 @@
-"""Pure-numpy geometry: transforms, cameras, point clouds, grasps. Never imports the simulator."""
+"""NumPy and SciPy geometry: transforms, cameras, frames, point clouds, grasps, the gripper's
+outline and the benchmark's grasp metric. Never imports the simulator."""

@@ -16,7 +16,7 @@ contact, and the grasp is not force-closure; a crossing at the centre belongs to
 The contact lies on the line at that coordinate (as dexnet's line search puts it), and its
 normal is the renormalised mean of the model normals within `line_radius` of it. The default
 0.0015 m suits models about 1 mm apart (docs/rules.md); use ~1.5x the spacing otherwise. It was
-chosen against an exact reference on a box (`pcrgn.bench.fc_agreement`): the tangent-plane
+chosen against an exact reference on a box (`studies/fc_agreement/`): the tangent-plane
 crossing, not the points' own coordinates (which smear an oblique face over r / sin(angle) along
 the line), and 1.5 mm rather than 2 mm (fewer contacts caught past an edge).
 """

@@ -94,10 +94,6 @@ class GraspSet:
         array[:, 13:16] = self.translations @ pose[:3, :3].T + pose[:3, 3]
         return GraspSet(array)
 
-    def sorted_by_score(self) -> GraspSet:
-        """Best first (a stable sort, so ties keep their order)."""
-        return GraspSet(self._array[np.argsort(-self.scores, kind="stable")])
-
     def hand_poses(self) -> np.ndarray:
         """(N, 4, 4) gripper poses: rotation R, origin at the fingertips (t + depth * approach)."""
         poses = np.tile(np.eye(4), (len(self), 1, 1))

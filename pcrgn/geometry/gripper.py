@@ -13,7 +13,8 @@ from pcrgn.geometry.grasps import GraspSet
 FINGER_LENGTH, FINGER_WIDTH, BASE_DEPTH, WRIST_LENGTH, WRIST_RADIUS = 0.06, 0.01, 0.02, 0.09, 0.04
 
 
-def _box_corners(x0: float, x1: float, y0: float, y1: float, z0: float, z1: float) -> np.ndarray:
+def box_corners(x0: float, x1: float, y0: float, y1: float, z0: float, z1: float) -> np.ndarray:
+    """(8, 3) corners of an axis-aligned box: corner 4i + 2j + k takes the i-th x, j-th y and k-th z bound."""
     return np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (z0, z1)])
 
 
@@ -24,10 +25,10 @@ def gripper_points(grasps: GraspSet) -> np.ndarray:
         half, h = width / 2, height / 2
         tip, back = depth, depth - FINGER_LENGTH
         outline = [
-            _box_corners(back, tip, half, half + FINGER_WIDTH, -h, h),
-            _box_corners(back, tip, -half - FINGER_WIDTH, -half, -h, h),
-            _box_corners(back - BASE_DEPTH, back, -half - FINGER_WIDTH, half + FINGER_WIDTH, -h, h),
-            _box_corners(
+            box_corners(back, tip, half, half + FINGER_WIDTH, -h, h),
+            box_corners(back, tip, -half - FINGER_WIDTH, -half, -h, h),
+            box_corners(back - BASE_DEPTH, back, -half - FINGER_WIDTH, half + FINGER_WIDTH, -h, h),
+            box_corners(
                 back - BASE_DEPTH - WRIST_LENGTH,
                 back - BASE_DEPTH,
                 -WRIST_RADIUS,

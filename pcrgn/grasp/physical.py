@@ -1,7 +1,7 @@
 """Which analytically good grasps also hold in physics.
 
 The metric (graspnetAPI's convention) tests the jaw contacts on the fingertip line and ignores
-the support surface. The lift study (`pcrgn.grasp.lift_study`) found the two causes of most
+the support surface. The lift study (`studies/lift_study/`) found the two causes of most
 physical failures among high-scoring grasps: fingers or palm meeting the table, and contacts
 only at the very fingertips that squeeze the object out. A grasp that stays force-closure a
 little inside the fingers, and clears the support, lifts far more often.

@@ -1,5 +1,5 @@
-"""The agent's side of the socket: `Connection` speaks the framing, `RemoteClient` is a
-`bench.protocol.Client` whose every call is a request to `pcrgn serve`.
+"""The agent's side of the socket: `Connection` speaks the framing, `RemoteClient` implements
+`bench.protocol.Client` with every call a request to `pcrgn serve`. Nothing here imports MuJoCo.
 
 Any agent written against `Client` runs unchanged against a server with `drive(agent, host,
 port)`. Every request asks for a pickled reply (--pickle), read through the restricted
@@ -17,7 +17,9 @@ from types import TracebackType
 import numpy as np
 
 from pcrgn.agents.base import Agent
-from pcrgn.bench.episode import EpisodeOver
+from pcrgn.bench.protocol import EpisodeOver, PrivilegedView
+from pcrgn.bench.rules import Rules
+from pcrgn.bench.tasks import Task
 from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.mrgnc import payloads
@@ -26,9 +28,8 @@ from pcrgn.mrgnc.safe_pickle import loads
 from pcrgn.mrgnc.wire import MAX_REPLY, WireError, read_frame, write_frame, write_pickle
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.planner import UnreachableGoal
-from pcrgn.sim.robot import ReachError
-from pcrgn.sim.sensors import SegmentationRefused
-from pcrgn.sim.world import Move, PlacementError
+from pcrgn.sim.replies import Move, PlacementError, SegmentationRefused
+from pcrgn.sim.robot import ReachError, RobotConfig, check_camera
 
 ERRORS: dict[str, type[Exception]] = {
     error.__name__: error
@@ -90,7 +91,13 @@ class Connection:
 
 
 class RemoteClient:
-    """`bench.protocol.Client` over a `Connection`: the same methods, each one request."""
+    """`bench.protocol.Client` over a `Connection`: the episode's description read once, every
+    other member one request."""
+
+    task: Task
+    rules: Rules
+    robot: RobotConfig
+    segmentation_allowed: bool
 
     def __init__(self, connection: Connection):
         self._connection = connection
@@ -98,7 +105,7 @@ class RemoteClient:
         self.task = payloads.task_from_info(info)
         self.rules = payloads.rules_from_info(info)
         self.robot = payloads.robot_from_info(info)
-        self.segmentation_allowed: bool = info["segmentation"]
+        self.segmentation_allowed = info["segmentation"]
         self._rooms: dict[str, tuple[float, float, float, float]] = info["rooms"]
 
     def _request(self, command: str) -> dict:
@@ -122,8 +129,7 @@ class RemoteClient:
         return self._request("REQUEST_STATUS")["time_left"]
 
     def sensors(self, camera: str, segmentation: bool = False) -> Frame:
-        if camera not in payloads.CAMERAS:
-            raise ValueError(f"unknown camera {camera!r}; known: {', '.join(payloads.CAMERAS)}")
+        check_camera(camera)
         flags = "--rgb --depth" + (" --seg" if segmentation else "")
         return payloads.frame_from_entries(self._request(f"REQUEST_SENSOR_INFO {flags} --{camera}"), camera)
 
@@ -163,7 +169,7 @@ class RemoteClient:
         return self._request("REQUEST_TO_PLACE")["ok"]
 
     @property
-    def privileged(self) -> None:
+    def privileged(self) -> PrivilegedView:
         raise PermissionError("an agent over the socket is not privileged: ground truth is for the oracle only")
 
 

@@ -17,13 +17,12 @@ from pcrgn.bench.tasks import Task
 from pcrgn.geometry.camera import Intrinsics, backproject
 from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.grasps import GRASP_ROW, GraspSet
-from pcrgn.geometry.transforms import is_rotation, make_pose, matrix_from_quat, quat_from_matrix
+from pcrgn.geometry.transforms import is_rotation, make_pose, matrix_from_quat
 from pcrgn.sim.costmap import CostMap
+from pcrgn.sim.replies import Move
 from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, RobotConfig
-from pcrgn.sim.world import Move
 
 SENSOR_KINDS = ("rgb", "depth", "seg", "pc")
-CAMERAS = ("head", "hand")
 POSE_GRASP_DEPTH = 0.02
 """Depth (m) given to a grasp sent as a bare 4x4 pose; its width is the gripper's full opening."""
 MAX_GRASP_ROWS = 1000
@@ -41,12 +40,6 @@ def yaw_from_quat(quat: tuple[float, ...]) -> float:
     if math.hypot(x, y, z, w) < 1e-9:
         raise ValueError("--rot is not a rotation (zero quaternion)")
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
-def pose7(pose: np.ndarray) -> np.ndarray:
-    """[x, y, z, qx, qy, qz, qw] of a 4x4 pose, as the challenge's pose replies."""
-    w, x, y, z = quat_from_matrix(pose[:3, :3])
-    return np.array([*pose[:3, 3], x, y, z, w])
 
 
 def pose_from7(values: tuple[float, ...]) -> np.ndarray:

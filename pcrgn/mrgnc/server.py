@@ -68,6 +68,12 @@ class SocketAgent(Agent):
             raise ClientError(f"the reply could not be sent ({error})") from None
 
 
+def served_header(config: EvalConfig) -> dict:
+    """The results header of served episodes: the clients' agents are out of sight, so the file
+    records no agent provenance."""
+    return config.header(agent_provenance={})
+
+
 def listen(host: str, port: int) -> socket.socket:
     """A listening TCP socket; OSError (port taken, bad address) before any episode runs."""
     return socket.create_server((host, port), backlog=8)
@@ -84,7 +90,7 @@ def serve(
 ) -> dict:
     """Serve the (scene seed, episode seed) pairs not yet in `out`, one connection each, in order;
     returns the final results, as `runner.evaluate.evaluate` does."""
-    header = config.header()
+    header = served_header(config)
     episodes = results.load(out, header)
     world = world or World()
     for scene_seed, episode_seed in results.pending(episodes, pairs):

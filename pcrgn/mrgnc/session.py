@@ -14,11 +14,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pcrgn.bench.episode import FAILED, FINISHED, EpisodeOver
-from pcrgn.bench.protocol import Client
+from pcrgn.bench.episode import FAILED, FINISHED
+from pcrgn.bench.protocol import Client, EpisodeOver
 from pcrgn.mrgnc import payloads
 from pcrgn.mrgnc.commands import DISCONNECT, PICKLE_FLAG, REFUSED, BadCommand, Command, parse
 from pcrgn.mrgnc.safe_pickle import RefusedPickle, loads
+from pcrgn.sim.robot import CAMERAS
 
 GRASP_COUNT = re.compile(rf"(\d{{1,6}})( {PICKLE_FLAG})?")
 """The challenge's grasp upload starts with the number of grasp pickles that follow."""
@@ -212,7 +213,7 @@ class Session:
         )
         if everything and not self.client.segmentation_allowed:
             kinds.discard("seg")
-        cameras = [c for c in payloads.CAMERAS if everything or f"--{c}" in command.flags]
+        cameras = [c for c in CAMERAS if everything or f"--{c}" in command.flags]
         if not cameras:
             raise ValueError("REQUEST_SENSOR_INFO needs a camera: --head and/or --hand")
         entries = {}

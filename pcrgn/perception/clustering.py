@@ -77,7 +77,7 @@ def dominant_cluster(
 
     "Largest" is the rule because the bleed is a thin strip along the silhouette, split across
     the background surfaces it falls on, while the object is the mask's bulk. It can lose when
-    the mask is tiny and its bleed lands on a single surface (see `edge_study`). `spacing` is
+    the mask is tiny and its bleed lands on a single surface (see `studies/edge_study/`). `spacing` is
     the pixel footprint at the object's range (median depth / fx, m): eps is raised to
     `spacing_factor` footprints so far, sparse objects stay whole. Clouds with no dense region
     (fewer than `min_points` points, say) are returned whole: too few points to judge.

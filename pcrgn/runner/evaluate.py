@@ -1,7 +1,8 @@
 """`pcrgn eval`: many episodes, in parallel on Ray (local by default, a cluster by address).
 
 Each Ray worker keeps its World between tasks, so a house is built once per worker. Results
-are saved after each episode; a rerun with the same --out skips what is already done.
+are saved after each episode; a rerun with the same --out skips what is already done, unless
+it starts afresh.
 """
 
 from __future__ import annotations
@@ -33,11 +34,17 @@ def evaluate(
     workers: int = 1,
     address: str | None = None,
     on_episode: Callable[[dict], None] | None = None,
+    fresh: bool = False,
 ) -> dict:
-    """Run the (scene seed, episode seed) pairs not yet in `out`; returns the final results."""
+    """Run the (scene seed, episode seed) pairs not yet in `out` (with `fresh`, every pair: `out` is
+    replaced by an empty run first); returns the final results."""
     header = config.header()
+    if fresh:
+        results.save(out, header, [])
     episodes = results.load(out, header)
     pending = results.pending(episodes, pairs)
+    if not pending:
+        return results.results_of(header, episodes)
     # On Ray, episodes of one scene go together so that a worker reuses its built house.
     order = pending if in_process(workers, address) else sorted(pending)
     stream = run_jobs(_episode_in_worker, [(config, s, e) for s, e in order], workers, address)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pcrgn.agents import make_agent
 from pcrgn.agents.base import Agent
 from pcrgn.bench.protocol import Client
 from pcrgn.bench.tasks import Task
@@ -60,6 +59,6 @@ def record_episode(
     config: EvalConfig, scene_seed: int, episode_seed: int, world: World | None = None, agent: Agent | None = None
 ) -> tuple[dict, Recorder]:
     """Run one episode as `pcrgn eval` would and return its result record and the recording."""
-    recorder = Recorder(agent or make_agent(config.agent, config.segmenter, config.detector))
+    recorder = Recorder(agent or config.build_agent())
     result = run_episode(config, scene_seed, episode_seed, world, agent=recorder, observer=recorder.observe)
     return result, recorder

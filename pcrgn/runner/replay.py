@@ -5,6 +5,8 @@ episode time at each point, its task marks, stages and outcome. A results file h
 frames, so the first `replays` episodes of each run are run again, exactly as `pcrgn eval` ran
 them but on the sim clock, to record the frames and the grasps; the sim clock is reproducible,
 so on a sim-clock run the re-run is the recorded episode (the page says whether the scores match).
+A run whose agent this process cannot build (a `pcrgn serve` run's remote client, a plug-in
+that is not importable here) keeps its map and path, and the page says why it has no frames.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import functools
 import io
 import math
 from collections import Counter
+from dataclasses import dataclass
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -28,9 +31,17 @@ from pcrgn.sim.maps import house_costmap
 from pcrgn.sim.world import World
 from pcrgn.viz.frames import frame_picture
 from pcrgn.viz.grasps import save_grasp_view
-from pcrgn.viz.topdown import episode_keys, finish_map, goal_tables, house_keys, new_map, outcome, to_pixels
+from pcrgn.viz.topdown import (
+    PAGE_STYLE,
+    episode_keys,
+    finish_map,
+    goal_tables,
+    house_keys,
+    new_map,
+    outcome,
+    to_pixels,
+)
 
-MAP_DPI = 90
 MAX_FRAMES = 240
 """At most this many camera frames per replay (evenly thinned beyond it), to bound the page."""
 BASE_SPEED = 0.5
@@ -66,8 +77,8 @@ def scene_map(seed: int) -> dict:
     """House `seed`'s map picture and the affine (ax, bx, ay, by) from world metres to its pixels:
     column = ax * x + bx, row = ay * y + by."""
     spec, costmap = scene(seed)
-    fig, ax = new_map(spec, costmap, MAP_DPI)
-    finish_map(fig, ax, spec, episode_keys() + house_keys(), f"house {seed}")
+    fig, ax = new_map(spec, costmap, PAGE_STYLE)
+    finish_map(fig, ax, spec, episode_keys() + house_keys(), f"house {seed}", PAGE_STYLE)
     (c0, r0), (c1, r1) = to_pixels(fig, ax, np.array([[0.0, 0.0], [1.0, 1.0]]))
     return {"src": figure_uri(fig), "affine": [c1 - c0, c0, r1 - r0, r0]}
 
@@ -144,16 +155,40 @@ def _rerun_note(recorded: dict, rerun: dict, clock: str) -> str:
     return f"Re-simulated on the sim clock: total {rerun['total']:.1f}, the results file says {recorded['total']:.1f}."
 
 
-def run_replays(data: dict, replays: int, world: World | None = None) -> list[dict]:
-    """The page's data for every episode of one results file; the first `replays` re-simulated."""
+@dataclass(frozen=True)
+class RunReplays:
+    """The page's data for every episode of one results file."""
+
+    episodes: list[dict]
+    not_rebuilt: str | None = None
+    """Why no episode was re-simulated: the run's agent cannot be built here; None when it can."""
+
+
+def _replay_config(data: dict) -> EvalConfig:
+    """A results file's run on the sim clock, its agent built once to check that this process can
+    build it; ValueError (one line) where it cannot."""
     header = {key: data.get(key) for key in ("agent", "track", "rules", "segmentation", "segmenter", "detector")}
-    config = EvalConfig(**header, clock="sim")
+    config = EvalConfig(**header, agent_options=data.get("agent_options") or {}, clock="sim")
+    config.build_agent()
+    return config
+
+
+def run_replays(data: dict, replays: int, world: World | None = None) -> RunReplays:
+    """The page's data for every episode of one results file; the first `replays` re-simulated
+    where its agent can be built here."""
+    config, not_rebuilt = None, None
+    if replays > 0 and data["episodes"]:
+        try:
+            config = _replay_config(data)
+        except ValueError as error:
+            not_rebuilt = f"agent {data['agent']!r} cannot be rebuilt here ({error})"
+    skipped = f"Not re-simulated: {not_rebuilt or 'the map, path and clock only'}."
     episodes = []
     for k, episode in enumerate(data["episodes"]):
-        if k < replays:
+        if config is not None and k < replays:
             world = world or World()
             rerun, recorder = record_episode(config, episode["scene_seed"], episode["episode_seed"], world)
             episodes.append(episode_replay(rerun, recorder, _rerun_note(episode, rerun, data["clock"])))
         else:
-            episodes.append(episode_replay(episode, note="Not re-simulated: the map, path and clock only."))
-    return episodes
+            episodes.append(episode_replay(episode, note=skipped))
+    return RunReplays(episodes, not_rebuilt)

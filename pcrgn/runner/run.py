@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import time
 import traceback
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 
-from pcrgn.agents import make_agent
+from pcrgn.agents import make_agent, recorded_options
 from pcrgn.agents.base import Agent
-from pcrgn.bench.episode import FAILED, FINISHED, Episode, EpisodeOver
-from pcrgn.bench.protocol import Client
+from pcrgn.bench.episode import FAILED, FINISHED, Episode
+from pcrgn.bench.episode_client import EpisodeClient
+from pcrgn.bench.protocol import EpisodeOver
 from pcrgn.bench.rules import (
     CLOCKS,
     RULES,
+    RULES_VERSION,
     SEGMENTATION_BY_TRACK,
     TRACKS,
     Rules,
@@ -26,9 +28,9 @@ from pcrgn.bench.tasks import make_task
 from pcrgn.geometry.frame import Frame
 from pcrgn.grasp.registry import check_detector
 from pcrgn.perception.registry import check_segmenter
+from pcrgn.runner.provenance import run_provenance
 from pcrgn.sim.house.generate import validate_seed
 from pcrgn.sim.world import World
-from pcrgn.weights import read_manifest
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,9 @@ class EvalConfig:
     """A registered segmenter for agents that take one; None lets the agent choose by the track."""
     detector: str | None = None
     """A registered grasp detector for agents that take one; None: the agent's default."""
+    agent_options: dict[str, object] = field(default_factory=dict)
+    """Fields of the agent's config to set (`--agent-option name=value`), as text or values; kept
+    as the results file records them (`agents.recorded_options`)."""
 
     def __post_init__(self) -> None:
         check_choice(self.track, TRACKS, "track")
@@ -58,48 +63,37 @@ class EvalConfig:
             check_segmenter(self.segmenter)
         if self.detector is not None:
             check_detector(self.detector)
+        object.__setattr__(self, "agent_options", recorded_options(self.agent, self.agent_options))
 
     @property
     def segmentation_allowed(self) -> bool:
         return SEGMENTATION_BY_TRACK[self.track] if self.segmentation is None else self.segmentation
 
-    def header(self) -> dict:
-        """What a results file's episodes were run with: a rerun resumes a file only if it matches,
-        the shipped weights included (new weights would otherwise finish an old run)."""
-        return (
-            {
-                "agent": self.agent,
-                "track": self.track,
-                "rules": self.rules,
-                "clock": self.clock,
-                "segmentation": self.segmentation_allowed,
-            }
-            | {k: v for k, v in (("segmenter", self.segmenter), ("detector", self.detector)) if v is not None}
-            | {"weights": shipped_weights()}
-        )
+    def build_agent(self) -> Agent:
+        """A fresh agent of this run: its name, modules and options."""
+        return make_agent(self.agent, self.segmenter, self.detector, self.agent_options)
 
-
-def shipped_weights() -> dict[str, str | None]:
-    """The SHA-256 (first 16 hex digits, from the manifests) of the shipped segmenter and grasp
-    detector weights, and the segmenter's default backend (float or 8-bit graphs detect a little
-    differently); None for a file without a manifest. `segmenter_verifier` too where a verifier
-    is shipped beside the segmenter (`verifier.py`)."""
-    from pcrgn.grasp.learned.weights import SHIPPED as GRASP
-    from pcrgn.perception.learned.verifier import SHIPPED_VERIFIER
-    from pcrgn.perception.learned.weights import SHIPPED as SEGMENTER
-
-    def digest(recorded: dict) -> str | None:
-        return recorded["sha256"][:16] if recorded else None
-
-    segmenter = read_manifest(SEGMENTER)
-    found = {
-        "segmenter": digest(segmenter),
-        "segmenter_backend": segmenter.get("backend"),
-        "grasp_detector": digest(read_manifest(GRASP)),
-    }
-    if SHIPPED_VERIFIER.is_file():
-        found["segmenter_verifier"] = digest(read_manifest(SHIPPED_VERIFIER))
-    return found
+    def header(self, agent_provenance: Mapping[str, str | None] | None = None) -> dict:
+        """What a results file's episodes were run with, then the session's `provenance`. A rerun
+        resumes a file only if all but the provenance match (`results.load`): the agent's options
+        and its own provenance (its weights: new weights would otherwise finish an old run) and
+        the rules version included. `agent_provenance`: the agent's, None for that of the agent
+        this config builds."""
+        if agent_provenance is None:
+            agent_provenance = self.build_agent().provenance()
+        return {
+            "agent": self.agent,
+            "track": self.track,
+            "rules": self.rules,
+            "clock": self.clock,
+            "segmentation": self.segmentation_allowed,
+            "segmenter": self.segmenter,
+            "detector": self.detector,
+            "agent_options": self.agent_options,
+            "agent_provenance": dict(agent_provenance),
+            "rules_version": RULES_VERSION,
+            "provenance": run_provenance(),
+        }
 
 
 def run_episode(
@@ -117,7 +111,7 @@ def run_episode(
     """
     scene_seed, episode_seed = validate_seed(scene_seed, "scene_seed"), validate_seed(episode_seed, "episode_seed")
     world = world or World()
-    agent = agent or make_agent(config.agent, config.segmenter, config.detector)
+    agent = agent or config.build_agent()
     task, target = make_task(world.load(scene_seed), episode_seed)
     rules = Rules(config.rules)
     episode = Episode(world, task, target, rules, config.clock, config.segmentation_allowed)
@@ -126,7 +120,7 @@ def run_episode(
     try:
         agent.reset(task)
         episode.start_agent_clock()
-        agent.run(Client(episode, privileged=agent.privileged, observer=observer))
+        agent.run(EpisodeClient(episode, privileged=agent.privileged, observer=observer))
     except EpisodeOver:
         pass
     except Exception as exc:  # an agent's bug must not stop the evaluation

@@ -46,7 +46,3 @@ class SimClock:
         self.now += seconds
         self.log.append((what, seconds))
         return self.now
-
-    def spent_on(self, prefix: str) -> float:
-        """Total seconds spent on actions whose name starts with `prefix`."""
-        return sum(seconds for what, seconds in self.log if what.startswith(prefix))

@@ -16,7 +16,8 @@ import numpy as np
 from pcrgn.geometry.transforms import quat_from_matrix, rotation_z
 from pcrgn.sim.assets.objects import ObjectModel, make_object, part_masses
 from pcrgn.sim.house.spec import WALL_HEIGHT, HouseSpec
-from pcrgn.sim.robot import RobotConfig, add_robot
+from pcrgn.sim.robot import RobotConfig
+from pcrgn.sim.robot_model import add_robot
 
 TIMESTEP = 0.002
 SETTLE_SECONDS = 0.6

@@ -13,20 +13,11 @@ import numpy as np
 
 from pcrgn.geometry.camera import Intrinsics, cv_pose_from_mujoco
 from pcrgn.sim.render import OffscreenRenderer
+from pcrgn.sim.robot import check_camera
 
-CAMERAS = ("head", "hand")
 MAX_DEPTH = 4.0
 """Depth beyond this (metres) reads as inf: the working range of Kinect-class RGB-D cameras,
 so far objects are seen in colour but cannot be located from depth."""
-
-
-class SegmentationRefused(PermissionError):
-    """Ground-truth segmentation was asked for in an episode that does not allow it."""
-
-
-def check_camera(camera: str) -> None:
-    if camera not in CAMERAS:
-        raise ValueError(f"unknown camera {camera!r}; known: {', '.join(CAMERAS)}")
 
 
 class CameraRig:

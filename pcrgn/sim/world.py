@@ -32,17 +32,19 @@ from pcrgn.sim.house.generate import validate_seed
 from pcrgn.sim.manipulation import GraspOutcome, Hand, execute_grasp, release
 from pcrgn.sim.maps import SEARCH_RADIUS, house_costmap
 from pcrgn.sim.planner import UnreachableGoal, path_length, plan_path, reachable_mask
+from pcrgn.sim.replies import Move, PlacementError, SegmentationRefused
 from pcrgn.sim.robot import (
     GRIPPER_MAX_WIDTH,
     RobotConfig,
     base_pose,
+    check_camera,
     check_grasp_reach,
     check_reach,
     head_pose,
     stowed_hand_pose,
 )
 from pcrgn.sim.scene import Scene, build_scene
-from pcrgn.sim.sensors import CameraRig, SegmentationRefused, check_camera
+from pcrgn.sim.sensors import CameraRig
 
 START_CLEARANCE = 0.5
 """The start pose keeps at least this much from any obstacle (m)."""
@@ -63,16 +65,6 @@ class WorldConfig:
 
 
 @dataclass(frozen=True)
-class Move:
-    """A base motion that was carried out."""
-
-    path: np.ndarray
-    """(K, 2) waypoints from the old to the new position."""
-    length: float
-    seconds: float
-
-
-@dataclass(frozen=True)
 class Placement:
     """Where an object was put down."""
 
@@ -80,10 +72,6 @@ class Placement:
     furniture_index: int
     position: tuple[float, float, float]
     seconds: float
-
-
-class PlacementError(ValueError):
-    """A placement that cannot be done; the message says why."""
 
 
 class World:

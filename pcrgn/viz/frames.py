@@ -1,7 +1,8 @@
-"""Camera pictures: RGB, depth in metres on one fixed scale, and a segmentation overlay with labels.
+"""Camera pictures: RGB, depth in metres on each camera's fixed scale, and a segmentation overlay with labels.
 
-Depth is always coloured over the sensor's whole range (0 to `MAX_DEPTH`), so two pictures
-compare by colour; pixels with no reading (nothing within range) are grey, a colour the depth
+Each camera's depth is coloured on one scale that never changes (`DEPTH_SCALES`), so two pictures
+from one camera compare by colour: the head's is the sensor's whole range, the hand's the reach of
+the arm. Pixels with no reading (nothing within the sensor's range) are grey, a colour the depth
 map never uses.
 """
 
@@ -26,6 +27,9 @@ from pcrgn.viz.labels import place_label
 DEPTH_MAP = "turbo"
 NO_READING = (128, 128, 128)
 """The colour of depth pixels without a reading."""
+DEPTH_SCALES = {"head": MAX_DEPTH, "hand": 1.0}
+"""The top of each camera's depth scale (m). The hand looks at its target from 0.3-0.6 m, which on
+the head's 0-4 m would all be one blue; a reading beyond the top takes the top colour."""
 
 
 def depth_colours(depth: np.ndarray, max_depth: float = MAX_DEPTH) -> np.ndarray:
@@ -37,14 +41,19 @@ def depth_colours(depth: np.ndarray, max_depth: float = MAX_DEPTH) -> np.ndarray
     return rgb
 
 
-def depth_colourbar(fig: plt.Figure, ax: plt.Axes, max_depth: float = MAX_DEPTH) -> None:
-    """Under the depth image `ax`: a colour bar in metres, and the key of the no-reading colour.
-    The figure needs a bottom margin of about 0.6 inch for them."""
+def depth_colourbar(fig: plt.Figure, ax: plt.Axes, camera: str) -> None:
+    """Under the depth image `ax`: a colour bar in metres on `camera`'s scale (an arrow at its top
+    end where farther readings exist), and the key of the no-reading colour. The figure needs a
+    bottom margin of about 0.6 inch for them."""
+    top = DEPTH_SCALES[camera]
     cax = ax.inset_axes((0.02, -0.1, 0.55, 0.04))
-    bar = fig.colorbar(ScalarMappable(Normalize(0.0, max_depth), DEPTH_MAP), cax=cax, orientation="horizontal")
-    bar.set_label("depth (m)", fontsize=8, labelpad=1)
+    mappable = ScalarMappable(Normalize(0.0, top), DEPTH_MAP)
+    extend = "max" if top < MAX_DEPTH else "neither"
+    bar = fig.colorbar(mappable, cax=cax, orientation="horizontal", extend=extend)
+    beyond = f", beyond {top:g} m the top colour" if top < MAX_DEPTH else ""
+    bar.set_label(f"{camera} camera depth (m): fixed 0-{top:g} m scale{beyond}", fontsize=8, labelpad=1)
     bar.ax.tick_params(labelsize=7)
-    no_reading = f"no reading\n(nothing within {max_depth:g} m)"
+    no_reading = f"no reading\n(nothing within {MAX_DEPTH:g} m)"
     key = Patch(fc=np.array(NO_READING) / 255, ec="black", lw=0.5, label=no_reading)
     ax.legend(handles=[key], loc="upper left", bbox_to_anchor=(0.62, -0.06), fontsize=7, frameon=False)
 
@@ -86,9 +95,9 @@ def captioned(image: np.ndarray, text: str, height: int = 16) -> np.ndarray:
     return np.asarray(picture)
 
 
-def save_frame_strip(path: Path, frame: Frame) -> Path:
-    """RGB | depth (fixed scale, colour bar) | segmentation (when the frame has it), as one PNG."""
-    panels = [("RGB", frame.rgb), ("depth", depth_colours(frame.depth))]
+def frame_strip(frame: Frame) -> plt.Figure:
+    """RGB | depth (the camera's fixed scale, colour bar) | segmentation (when the frame has it)."""
+    panels = [("RGB", frame.rgb), ("depth", depth_colours(frame.depth, DEPTH_SCALES[frame.camera]))]
     if frame.segmentation is not None:
         panels.append(("instances", segmentation_overlay(frame.rgb, frame.segmentation)))
     fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4.6), dpi=110)
@@ -98,7 +107,7 @@ def save_frame_strip(path: Path, frame: Frame) -> Path:
         ax.set_title(f"{frame.camera} camera: {name}, t = {frame.time:.1f} s")
         ax.axis("off")
     fig.tight_layout(rect=(0, 0.12, 1, 1))
-    depth_colourbar(fig, axes[1])
+    depth_colourbar(fig, axes[1], frame.camera)
     if frame.segmentation is not None and frame.instances:
         # The largest instances are labelled first, so a crowded view keeps the labels that matter.
         sizes = {i: int((frame.segmentation == i).sum()) for i in frame.instances}
@@ -106,6 +115,12 @@ def save_frame_strip(path: Path, frame: Frame) -> Path:
             category, name = frame.instances[instance]
             if sizes[instance] > 150 and category != "wall":
                 label_mask(axes[-1], frame.segmentation == instance, name)
+    return fig
+
+
+def save_frame_strip(path: Path, frame: Frame) -> Path:
+    """Write `frame_strip` as one PNG."""
+    fig = frame_strip(frame)
     fig.savefig(path)
     plt.close(fig)
     return path

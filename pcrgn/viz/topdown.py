@@ -2,12 +2,14 @@
 
 An episode's map also marks where the robot started and ended, rings the target, outlines the
 goal room's tables, and says in its title how the episode ended and why. A legend outside the
-house keys every mark; labels that would overlap are moved or left out (`viz.labels`).
+house keys every mark; labels that would overlap are moved or left out (`viz.labels`). A
+`MapStyle` sizes the figure and its text for where the map is looked at.
 """
 
 from __future__ import annotations
 
 import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -40,6 +42,26 @@ PATH_COLOUR, START_COLOUR, END_COLOUR = "#1f9e40", "#ffffff", "#1f9e40"
 TARGET_COLOUR, GOAL_COLOUR, OBJECT_COLOUR = "#ff00ff", "#0070ff", "#e03030"
 
 
+@dataclass(frozen=True)
+class MapStyle:
+    """A map's figure (inches, dots per inch), its font sizes (points) and where its legend goes."""
+
+    size: tuple[float, float] = (11, 8)
+    dpi: int = 150
+    room: float = 11
+    furniture: float = 5
+    objects: float = 4.5
+    legend: float = 8
+    title: float = 10
+    legend_below: bool = False
+    """Below the house in rows (it then takes no width from the house), else right of it."""
+
+
+PAGE_STYLE = MapStyle(size=(8, 7.6), dpi=125, room=11, furniture=8, objects=8, legend=9, title=10, legend_below=True)
+"""The replay page's map, shown about 800 pixels wide: the house smaller against its text than in
+a PNG map looked at full size, so that a label is 11 pixels high or more there."""
+
+
 def draw_house(ax: plt.Axes, house: HouseSpec, costmap: CostMap | None = None) -> None:
     """Draw the house's shapes onto `ax` in world metres (x right, y up); `label_house` names them."""
     if costmap is not None:
@@ -69,25 +91,24 @@ def draw_house(ax: plt.Axes, house: HouseSpec, costmap: CostMap | None = None) -
     ax.set_ylabel("y (m)")
 
 
-def label_house(ax: plt.Axes, house: HouseSpec, label_objects: bool = True) -> None:
+def label_house(ax: plt.Axes, house: HouseSpec, style: MapStyle = MapStyle()) -> None:
     """Name the rooms, the objects and the free-standing furniture, most important first, moving
     or leaving out a label that would overlap another. Call after the layout is final."""
     renderer = ax.figure.canvas.get_renderer()
     for room in house.rooms:
-        style = {"fontsize": 11, "color": "#3060a0", "alpha": 0.55, "weight": "bold"}
-        probe = ax.text(0, 0, room.name.replace("_", " "), **style)
+        room_style = {"fontsize": style.room, "color": "#3060a0", "alpha": 0.55, "weight": "bold"}
+        probe = ax.text(0, 0, room.name.replace("_", " "), **room_style)
         corners = ax.transData.inverted().transform(probe.get_window_extent(renderer).get_points())
         probe.remove()
         x, y = _free_spot(house, room.bounds, *np.abs(np.diff(corners, axis=0))[0])
-        place_label(ax, x, y, room.name.replace("_", " "), **style)
-    if label_objects:
-        for obj in house.objects:
-            x, y, _ = obj.position
-            place_label(ax, x, y + 0.14, obj.category.replace("_", " "), fontsize=4.5, color="#a01010", zorder=6)
+        place_label(ax, x, y, room.name.replace("_", " "), **room_style)
+    for obj in house.objects:
+        x, y, _ = obj.position
+        place_label(ax, x, y + 0.14, obj.category.replace("_", " "), fontsize=style.objects, color="#a01010", zorder=6)
     for piece in house.furniture:
         if not piece.model.on_wall and piece.category != "chair":
             x0, y0, x1, y1 = piece.footprint
-            place_label(ax, (x0 + x1) / 2, (y0 + y1) / 2, piece.category.replace("_", " "), fontsize=5)
+            place_label(ax, (x0 + x1) / 2, (y0 + y1) / 2, piece.category.replace("_", " "), fontsize=style.furniture)
 
 
 def _free_spot(house: HouseSpec, bounds: tuple, width: float, height: float, step: float = 0.1) -> tuple[float, float]:
@@ -175,12 +196,12 @@ def outcome(episode: dict) -> str:
 
 
 def episode_figure(
-    house: HouseSpec, costmap: CostMap | None, episode: dict, heading: str, trajectory: bool = True, dpi: int = 150
+    house: HouseSpec, costmap: CostMap | None, episode: dict, heading: str, trajectory: bool = True
 ) -> tuple[plt.Figure, plt.Axes]:
     """The map of one episode (a result record): task marks, the path unless `trajectory` is
     False (the replay page draws it itself), a legend, labels, and a title of `heading` and the
     outcome with its reason. The layout is final: world-to-pixel transforms hold after it."""
-    fig, ax = new_map(house, costmap, dpi)
+    fig, ax = new_map(house, costmap)
     mark_task(ax, house, episode)
     if trajectory and len(episode["trajectory"]) > 1:
         draw_path(ax, np.array(episode["trajectory"]))
@@ -190,9 +211,9 @@ def episode_figure(
     return fig, ax
 
 
-def new_map(house: HouseSpec, costmap: CostMap | None, dpi: int = 150) -> tuple[plt.Figure, plt.Axes]:
+def new_map(house: HouseSpec, costmap: CostMap | None, style: MapStyle = MapStyle()) -> tuple[plt.Figure, plt.Axes]:
     """A figure with the house drawn, room left for the legend; `finish_map` completes it."""
-    fig, ax = plt.subplots(figsize=(11, 8), dpi=dpi, layout="constrained")
+    fig, ax = plt.subplots(figsize=style.size, dpi=style.dpi, layout="constrained")
     draw_house(ax, house, costmap)
     return fig, ax
 
@@ -203,13 +224,18 @@ def to_pixels(fig: plt.Figure, ax: plt.Axes, points: np.ndarray) -> np.ndarray:
     return np.stack([display[:, 0], fig.bbox.height - display[:, 1]], axis=1)
 
 
-def finish_map(fig: plt.Figure, ax: plt.Axes, house: HouseSpec, keys: list, title: str) -> None:
-    """The legend right of the map and the title, then the layout frozen and the labels placed."""
-    fig.legend(handles=keys, loc="outside right upper", fontsize=8, frameon=False)
-    ax.set_title(title, fontsize=10)
+def finish_map(
+    fig: plt.Figure, ax: plt.Axes, house: HouseSpec, keys: list, title: str, style: MapStyle = MapStyle()
+) -> None:
+    """The legend and the title, then the layout frozen and the labels placed."""
+    if style.legend_below:
+        fig.legend(handles=keys, loc="outside lower center", ncols=4, fontsize=style.legend, frameon=False)
+    else:
+        fig.legend(handles=keys, loc="outside right upper", fontsize=style.legend, frameon=False)
+    ax.set_title(title, fontsize=style.title)
     fig.draw_without_rendering()  # runs the constrained layout (measuring, not painting) ...
     fig.set_layout_engine("none")  # ... and keeps it, so labels are measured where they will be
-    label_house(ax, house)
+    label_house(ax, house, style)
 
 
 def save_episode_map(path: Path, house: HouseSpec, costmap: CostMap | None, episode: dict, heading: str) -> Path:

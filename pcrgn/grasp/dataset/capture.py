@@ -3,13 +3,13 @@
 The collector is privileged (it reads the target's true centre, as the oracle does) but moves
 and looks as `pcrgn.agents.pcrgn_agent.PcrgnAgent` does once the target is found: from the
 episode's start pose it drives to `approach_pose` (the reachable pose with the shortest path
-inside the search radius less a margin, facing the target), looks at the target with the head
-camera, then takes the hand-camera viewpoints `HAND_VIEWS` around it (a turn about the target
-from the robot's side, a height above it and a distance out from it), skipping those the arm
-cannot reach. From each hand view it keeps what the agent keeps: the target's masked points
-within 1 m of the camera and 0.2 m of the centre, their dominant cluster, normals oriented to
-that camera, and the other points within 0.25 m of the centre (the scene the detector checks
-collisions against). The head view's target and scene points are kept beside them.
+inside the search radius less the agent's margin, facing the target), looks at the target with
+the head camera, then takes the agent's hand-camera viewpoints (`viewpoints.hand_view_poses`)
+around it, skipping those the arm cannot reach. From each hand view it keeps what the agent
+keeps: the target's masked points within `HAND_RANGE` of the camera and `TARGET_RADIUS` of the
+centre, their dominant cluster, normals oriented to that camera, and the other points within
+`SCENE_RADIUS` of the centre (the scene the detector checks collisions against). The head
+view's target and scene points are kept beside them.
 """
 
 from __future__ import annotations
@@ -19,18 +19,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from pcrgn.geometry.frame import Frame
-from pcrgn.geometry.transforms import make_pose
 from pcrgn.grasp.normals import estimate_normals
 from pcrgn.perception.clouds import masked_cloud
 from pcrgn.perception.clustering import dominant_cluster
+from pcrgn.search.viewpoints import (
+    ARRIVAL_MARGIN,
+    HAND_RANGE,
+    MIN_VIEW_POINTS,
+    PHYSICAL_MARGIN,
+    SCENE_RADIUS,
+    TARGET_RADIUS,
+    hand_view_poses,
+)
 from pcrgn.sim.robot import aim_head
-
-# The agent's own constants (pcrgn/agents/pcrgn_agent.py; copied, since grasp must not import
-# agents; tests/test_grasp_dataset.py checks they stay equal).
-HAND_VIEWS = ((0.0, 0.28, 0.16), (1.0, 0.25, 0.16), (-1.0, 0.25, 0.16), (np.pi, 0.25, 0.12))
-ARRIVAL_MARGIN = 0.3
-PHYSICAL_MARGIN = 0.55
-HAND_DEPTH, TARGET_RADIUS, SCENE_RADIUS, MIN_VIEW_POINTS = 1.0, 0.2, 0.25, 30
 
 
 @dataclass
@@ -51,23 +52,6 @@ class Capture:
     head_scene: np.ndarray
     base: tuple[float, float, float]
     margin: float
-
-
-def hand_view_poses(centre: np.ndarray, base_xy, turn_offset: float = 0.0) -> list[np.ndarray]:
-    """PCRGN's hand poses around `centre` seen from a base at `base_xy` (`PcrgnAgent._hand_views`),
-    each turned by `turn_offset` more about the target (0 for the agent's own)."""
-    back = np.array([base_xy[0] - centre[0], base_xy[1] - centre[1]])
-    back /= max(np.linalg.norm(back), 1e-9)
-    poses = []
-    for turn, height, distance in HAND_VIEWS:
-        c, s = np.cos(turn + turn_offset), np.sin(turn + turn_offset)
-        side = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1], 0.0])
-        eye = centre + np.array([0.0, 0.0, height]) + distance * side
-        approach = (centre - eye) / np.linalg.norm(centre - eye)
-        closing = np.cross(approach, [0.0, 0.0, 1.0])
-        closing /= np.linalg.norm(closing)
-        poses.append(make_pose(np.stack([approach, closing, np.cross(approach, closing)], axis=1), eye))
-    return poses
 
 
 def _target_mask(frame: Frame, instance_id: int) -> np.ndarray:
@@ -160,7 +144,7 @@ def capture_piece(world, object_index: int, approach: Approach) -> Capture | Non
             continue
         frame = world.sensors("hand", segmentation=True)
         frames.append(frame)
-        near = np.isfinite(frame.depth) & (frame.depth < HAND_DEPTH)
+        near = np.isfinite(frame.depth) & (frame.depth < HAND_RANGE)
         mask = _target_mask(frame, instance)
         cloud = masked_cloud(frame, near & mask)
         cloud = cloud[np.linalg.norm(cloud - centre, axis=1) < TARGET_RADIUS]

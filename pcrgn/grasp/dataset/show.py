@@ -10,12 +10,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from pcrgn.geometry.grasps import GraspSet
 from pcrgn.grasp.dataset import layout
 from pcrgn.grasp.dataset.transfer import LabelledModel, placed_grasps
 from pcrgn.grasp.labels import cache
 from pcrgn.grasp.labels.grid import GraspGrid, LabelSettings
 from pcrgn.grasp.labels.sharing import Assignment
-from pcrgn.viz.grasps import frame_view, gripper_lines
+from pcrgn.viz.grasps import draw_grippers, draw_points, in_cube, oblique_and_top, view_cube
 
 
 def piece_grasps(root: Path, piece: layout.Piece, count: int, rng: np.random.Generator):
@@ -47,31 +48,24 @@ def save_piece_view(root: Path, directory: Path, out: Path, count: int = 30, see
     piece = layout.load_piece(directory)
     points, quality = piece["points"], piece["quality_graspness_scene"]
     grasps, scores = piece_grasps(root, piece, count, np.random.default_rng(seed))
-    scene = piece["scene_points"]
-    centre = points.mean(axis=0)
-    half = float(np.ptp(points, axis=0).max()) / 2 + 0.07
-    fig = plt.figure(figsize=(12, 5.4), dpi=120)
+    grasps = GraspSet([]) if grasps is None else grasps
+    centre, half = view_cube(points, grasps)
+    near = in_cube(piece["scene_points"], centre, half)
+    fig = plt.figure(figsize=(12, 5.4), dpi=120, layout="constrained")
     colours = plt.get_cmap("coolwarm")(np.clip(scores / 50.0, 0, 1))
     labelled = np.isfinite(quality)
-    for k, (elev, azim) in enumerate(((28, -60), (89, -90))):
-        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
-        near = scene[np.all(np.abs(scene - centre) < half, axis=1)]
-        ax.scatter(*near[:: max(1, len(near) // 3000)].T, s=0.3, c="#bbbbbb", alpha=0.35)
-        step = max(1, len(points) // 5000)
-        grey = points[~labelled][::step]
-        ax.scatter(*grey.T, s=1, c="#888888")
-        shown = ax.scatter(
-            *points[labelled][::step].T, s=2, c=quality[labelled][::step], cmap="viridis", vmin=0, vmax=1
-        )
-        if grasps is not None:
-            for index, line in enumerate(gripper_lines(grasps)):
-                ax.plot(*line.T, color=colours[index // 2], lw=1.6)
-        frame_view(ax, centre, half, elev, azim)
+    step = max(1, len(points) // 5000)
+    for ax in oblique_and_top(fig, centre, half):
+        draw_points(ax, near[:: max(1, len(near) // 3000)], s=0.3, c="#bbbbbb", alpha=0.35)
+        draw_points(ax, points[~labelled][::step], s=1, c="#888888")
+        quality_style = {"c": quality[labelled][::step], "cmap": "viridis", "vmin": 0, "vmax": 1}
+        shown = draw_points(ax, points[labelled][::step], s=2, **quality_style)
+        draw_grippers(ax, grasps, colours)
     fig.colorbar(shown, ax=fig.axes, shrink=0.6, label="quality-graspness (eq. 3, with scene collisions)")
     meta = piece.meta
     fig.suptitle(
         f"scene {meta['scene_seed']} object {meta['object_index']} ({meta['category']}) piece {meta['piece']}: "
-        f"{len(points)} points, {np.mean(labelled):.0%} labelled; {0 if grasps is None else len(grasps)} labelled "
+        f"{len(points)} points, {np.mean(labelled):.0%} labelled; {len(grasps)} labelled "
         "grasps (red: score 50, blue: 0)",
         fontsize=10,
     )

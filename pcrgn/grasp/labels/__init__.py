@@ -5,5 +5,5 @@
 - `score.py`: every grid grasp's eq. (1) score from the benchmark's functions; eq. (2), eq. (3), GSNet's graspness.
 - `sharing.py`: prototypes per category and the scale map that lends their labels to every instance.
 - `cache.py`: one file per model, keyed by the model, the metric's source, the labeller's source and settings.
-- `driver.py`: `pcrgn grasp labels`, on Ray; `rate.py`: the measured rate and the split's projection.
+- `driver.py`: `pcrgn grasp labels`, on Ray (its measured rate: the study in `studies/grasp_label_rate/`).
 """

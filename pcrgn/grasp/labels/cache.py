@@ -5,8 +5,8 @@ on: the model's identity (category, seed and a hash of the dense points and norm
 benchmark scores on), the metric's version (the source of `pcrgn/geometry/grasp_quality.py` and
 of the geometry it calls, `pointcloud.py` and `grasps.py`), the labeller's own source (the
 modules of this package that make labels) and the `LabelSettings`. Any edit to the metric, even
-of its edge handling, changes the key, so stale labels are never read; they stay on disk until
-`prune` removes them.
+of its edge handling, changes the key, so stale labels are never read: the next labelling run
+makes the model's labels again and writes them over the stale file.
 
 Layout: ``DIR/<category>_<seed>.npz`` (the arrays of `ObjectLabels`, compressed, and a JSON
 ``meta`` with the key and what it hashes). Written to a temporary name and renamed, so a killed
@@ -117,14 +117,3 @@ def load_if_current(path: Path, key: str) -> ObjectLabels | None:
     if stored_key(path) != key:
         return None
     return load(path)
-
-
-def prune(directory: Path, current: dict[tuple[str, int], str]) -> list[Path]:
-    """Delete label files of the models in `current` whose key is not the current one; the deleted."""
-    deleted = []
-    for (category, seed), key in current.items():
-        path = label_path(directory, category, seed)
-        if path.exists() and stored_key(path) != key:
-            path.unlink()
-            deleted.append(path)
-    return deleted

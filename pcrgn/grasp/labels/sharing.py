@@ -3,7 +3,7 @@
 The houses draw every object as `make_object(category, seed)` with its own seed (the 64 train
 houses hold 1,491 objects and 1,491 distinct seeds), so no two objects share a model and
 per-instance labels would cost 1,491 full grids. The metric is too costly for that (about a
-second of CPU per label point, measured: see `rate.py`), so instances share labels:
+second of CPU per label point, measured in `studies/grasp_label_rate/`), so instances share labels:
 
 - Per category, `per_category` prototypes are chosen among the split's instances: the instances
   sorted by size (mean log extent) and cut into equal groups, the medoid of each group in log
@@ -19,9 +19,9 @@ builders vary the size by +-10% and each proportion by +-4% (a few vary shape to
 bend, the scissors' opening, the drill's handle angle). The metric is not scale-invariant (an
 absolute 0.10 m opening, 1 cm fingers and voxels, a 500-point S_n cap at 1 point per mm^2), so
 a label is exact only on its own model; several prototypes per category keep the mapped scale
-within a few percent (`assignment_stats` measures it), and the per-axis scale takes up the rest
-of the size difference. A label on a non-prototype instance is therefore an approximation of
-that instance's score; `rate.py`'s fidelity check measures how good.
+within a few percent, and the per-axis scale takes up the rest of the size difference. A label
+on a non-prototype instance is therefore an approximation of that instance's score; the label
+fidelity study (`studies/grasp_label_fidelity/`) measures how good.
 """
 
 from __future__ import annotations
@@ -106,18 +106,6 @@ def assign(instance: Instance, prototypes: dict[str, list[Instance]]) -> Assignm
     best = options[int(np.argmin(np.linalg.norm(logs - np.log(instance.extents), axis=1)))]
     scale = tuple(float(b / a) for a, b in zip(instance.extents, best.extents))
     return Assignment(instance.category, instance.seed, best.seed, scale)
-
-
-def assignment_stats(instances: list[Instance], prototypes: dict[str, list[Instance]]) -> dict:
-    """Per category: instances, and the median and largest |scale - 1| of their assignments."""
-    stats: dict[str, dict] = {}
-    for instance in instances:
-        dev = max(abs(s - 1.0) for s in assign(instance, prototypes).scale)
-        stats.setdefault(instance.category, []).append(dev)
-    return {
-        c: {"instances": len(d), "median_scale_error": float(np.median(d)), "max_scale_error": float(np.max(d))}
-        for c, d in sorted(stats.items())
-    }
 
 
 def save_prototypes(path: Path, prototypes: dict[str, list[Instance]], source: dict) -> None:

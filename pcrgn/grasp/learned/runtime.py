@@ -20,7 +20,7 @@ from pcrgn.geometry.grasps import GraspSet
 from pcrgn.grasp.detector import GraspDetector, GraspRequest, feasible, observed_surface
 from pcrgn.grasp.learned.data import network_input
 from pcrgn.grasp.learned.decode import decode, network_grid
-from pcrgn.grasp.learned.weights import load_weights
+from pcrgn.grasp.learned.grasp_weights import load_weights
 from pcrgn.threads import torch_threads
 
 MIN_POINTS = 20

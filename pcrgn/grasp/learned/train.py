@@ -15,56 +15,48 @@ and of the top 10, on the fused hand views and on the head view alone.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import torch
 
 from pcrgn.grasp.learned.data import LABEL_KINDS, GraspPieces, collate
 from pcrgn.grasp.learned.decode import decode, label_scores
+from pcrgn.grasp.learned.grasp_weights import load_weights, save_weights
 from pcrgn.grasp.learned.loss import LOSS_TERMS, grasp_loss
 from pcrgn.grasp.learned.model import GraspNetConfig, GraspNetwork
-from pcrgn.grasp.learned.weights import load_weights, save_weights
 from pcrgn.sim.splits import split_seeds
-from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, plot_curves, require_counts, start_state
+from pcrgn.training import LossLog, Run, TrainingConfig, optimiser_step, plot_curves, start_state
 
 VAL_TERMS = {"top1": "top-1 label score", "top10": "top-10 mean", "head_top1": "top-1, head view only"}
 
 
 @dataclass(frozen=True)
-class GraspTrainConfig:
+class GraspTrainConfig(TrainingConfig):
     """How the grasp network is trained."""
 
-    steps: int = 6000
     batch_size: int = 4
     lr: float = 1e-3
-    """Peak AdamW learning rate, after a linear warm-up, decayed by a cosine to 5% of it."""
-    weight_decay: float = 1e-4
-    warmup: int = 200
     checkpoint_every: int = 50
-    eval_every: int = 500
-    val_limit: int = 100
-    log_every: int = 20
-    seed: int = 0
     threads: int = 1
+    val_limit: int = 100
+    """Val pieces scored at each evaluation (the first ones)."""
     head_share: float = 0.25
     """Share of samples that show the head view alone (the detector should work from it)."""
     label: str = "quality"
     """Graspness targets: quality (eq. 3) or plain (GSNet's), for the ablation."""
     model: GraspNetConfig = field(default_factory=GraspNetConfig)
 
-    def __post_init__(self):
-        require_counts(
-            self, ("steps", "batch_size", "checkpoint_every", "eval_every", "val_limit", "log_every", "threads")
-        )
-        if self.lr <= 0 or self.warmup < 0 or not 0 <= self.head_share <= 1:
-            raise ValueError("lr must be positive, warmup non-negative and head_share in [0, 1]")
+    counts: ClassVar[tuple[str, ...]] = (*TrainingConfig.counts, "val_limit")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not 0 <= self.head_share <= 1:
+            raise ValueError(f"GraspTrainConfig.head_share must be in [0, 1], got {self.head_share}")
         if self.label not in LABEL_KINDS:
             raise ValueError(f"unknown label kind {self.label!r}; known: {', '.join(LABEL_KINDS)}")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def validate(network: GraspNetwork, pieces: GraspPieces, limit: int) -> dict:
@@ -113,7 +105,7 @@ def train(
     while state["step"] < config.steps:
         step = state["step"]
         for group in optimiser.param_groups:
-            group["lr"] = cosine_rate(config.lr, config.warmup, config.steps, step)
+            group["lr"] = config.rate(step)
         rng = np.random.default_rng([config.seed, step])
         picks = rng.choice(len(train_set), size=min(config.batch_size, len(train_set)), replace=False)
         batch = collate([train_set.sample(int(i), config.model, rng, config.head_share) for i in picks])

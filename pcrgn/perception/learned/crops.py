@@ -118,8 +118,8 @@ def harvest(folder: Path, out: Path, segmenter, seed: int = 0, progress: bool = 
     after them, so a harvest interrupted and run again skips the parts it has and writes exactly
     what an uninterrupted one writes."""
     from pcrgn.parallel import job_progress
+    from pcrgn.perception.learned.data import collected_views
     from pcrgn.perception.learned.evaluate import detections_to_coco
-    from pcrgn.perception.learned.report import collected_views
 
     images, entries, annotations = collected_views(folder)
     by_image: dict[int, list[dict]] = {e["id"]: [] for e in entries}

@@ -133,5 +133,12 @@ def augment(image: torch.Tensor, masks: torch.Tensor, rng: np.random.Generator) 
     return image.clamp(0.0, 1.0), masks
 
 
+def collected_views(folder: Path) -> tuple[list[np.ndarray], list[dict], list[dict]]:
+    """(images, COCO image entries, annotations) of a collected folder, to score or harvest whole."""
+    data = SegDataset(folder)
+    annotations = [a for info in data.images_info for a in data.annotations[info["id"]]]
+    return list(data.images), data.images_info, annotations
+
+
 def collate(samples: list[tuple[torch.Tensor, Target]]) -> tuple[torch.Tensor, list[Target]]:
     return torch.stack([s[0] for s in samples]), [s[1] for s in samples]

@@ -39,8 +39,8 @@ from pcrgn.perception.learned.postprocess import (
     small_objects,
 )
 from pcrgn.perception.learned.quantize import int8_path
-from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, check_pairing, load_verifier, reread
-from pcrgn.perception.learned.weights import SHIPPED, WeightsError, check_manifest, load_weights
+from pcrgn.perception.learned.segmenter_weights import SHIPPED, WeightsError, check_manifest, load_weights
+from pcrgn.perception.learned.verifier import VERIFIER_FILE, Fusion, Verifier, check_pairing, load_verifier, reread
 from pcrgn.perception.learned.window import (
     Window,
     WindowConfig,
@@ -51,7 +51,7 @@ from pcrgn.perception.learned.window import (
 )
 from pcrgn.perception.segmenter import Detection, Segmenter
 from pcrgn.threads import torch_threads
-from pcrgn.weights import read_manifest
+from pcrgn.weights_format import read_manifest
 
 BACKENDS = ("auto", "torch", "onnxruntime", "onnxruntime-int8")
 OUTPUTS = ("classes", "boxes", "coefficients", "prototypes")
@@ -121,6 +121,74 @@ class _OnnxBackend:
         return {name: torch.from_numpy(value) for name, value in zip(OUTPUTS, outputs)}
 
 
+# ----- what `LearnedSegmenter.__init__` builds, one job each ------------------------------------
+def resolved_backend(backend: str, weights: Path) -> str:
+    """The backend to run: `backend` itself, or for auto the one `pcrgn seg export` chose for
+    `weights`, else ONNX Runtime where an ONNX graph sits beside them, else torch."""
+    if backend != "auto":
+        return backend
+    measured = read_manifest(weights).get("backend")  # `load_weights` checked the file against it
+    return measured or ("onnxruntime" if graph_path(weights, "onnxruntime").is_file() else "torch")
+
+
+def network_runner(model: Yolact, weights: Path, backend: str, threads: int) -> _TorchBackend | _OnnxBackend:
+    """What runs the network on `threads` CPU threads: the model itself, or the ONNX graph of
+    `weights` for an ONNX Runtime backend (WeightsError where it has not been exported)."""
+    if backend == "torch":
+        return _TorchBackend(model, threads)
+    onnx_path = graph_path(weights, backend)
+    if not onnx_path.is_file():
+        option = " --int8" if backend == "onnxruntime-int8" else ""
+        raise WeightsError(f"no ONNX graph {onnx_path.name} beside {weights}: run `pcrgn seg export{option}`")
+    return _OnnxBackend(onnx_path, threads)
+
+
+def camera_inputs(
+    named: dict[str, list[tuple[int, int]]], runner: _TorchBackend | _OnnxBackend
+) -> dict[str, tuple[tuple[int, int], ...]]:
+    """The network inputs (height, width) named per camera, checked: one or two a camera, and
+    each of them the size an ONNX graph traced at a fixed size takes."""
+    inputs = {camera: tuple((int(h), int(w)) for h, w in sizes) for camera, sizes in named.items()}
+    if any(not 1 <= len(sizes) <= 2 for sizes in inputs.values()):
+        raise ValueError(f"a camera takes one or two network inputs, got {inputs}")
+    fixed = getattr(runner, "fixed_size", ())
+    if fixed and any(size != fixed for sizes in inputs.values() for size in sizes):
+        raise WeightsError(
+            f"ONNX graph {runner.path} takes {fixed[1]}x{fixed[0]} images only, and these weights name other "
+            "inputs for some cameras: export it again with `pcrgn seg export`"
+        )
+    return inputs
+
+
+def paired_verifier(verifier: Path | bool, weights: Path) -> tuple[Verifier | None, Fusion]:
+    """The second look and its fusion: for True the `verifier.pt` beside `weights` where there is
+    one, else the file `verifier`, or none for False; WeightsError where a verifier was shipped for
+    other weights (`check_pairing`)."""
+    if verifier is True:
+        beside = weights.with_name(VERIFIER_FILE)
+        chosen = beside if beside.is_file() else None
+    else:
+        chosen = verifier or None
+    if chosen is None:
+        return None, Fusion()
+    check_pairing(Path(chosen), weights)
+    model, info = load_verifier(Path(chosen))
+    return model, Fusion(**info.get("fusion", {}))
+
+
+def variant_name(flip: bool, verified: bool, fine_window: WindowConfig | None) -> str:
+    """`learned`, with `+flip`, `-no-verifier` and `-whole-frame` for the settings off the default."""
+    flipped = "+flip" if flip else ""
+    return "learned" + flipped + ("" if verified else "-no-verifier") + ("-whole-frame" if fine_window is None else "")
+
+
+def runtime_postprocess(info: dict, fusion: Fusion) -> PostprocessConfig:
+    """`PostprocessConfig`'s thresholds at the runtime bar: the verifier's fusion's, else the one the
+    weights record (`pcrgn seg export --score-threshold`), else its own default."""
+    bar = info.get("score_threshold") if fusion.score_threshold is None else fusion.score_threshold
+    return PostprocessConfig() if bar is None else PostprocessConfig(score_threshold=float(bar))
+
+
 @dataclass(frozen=True)
 class _Pass:
     """One network pass over a frame."""
@@ -169,50 +237,16 @@ class LearnedSegmenter(Segmenter):
             raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
         self.weights = Path(weights) if weights is not None else SHIPPED
         self.model, self.info = load_weights(self.weights)
+        self.backend = resolved_backend(backend, self.weights)
+        self._run = network_runner(self.model, self.weights, self.backend, threads)
+        self.inputs = camera_inputs(self.info.get("inputs", {}) if inputs is None else inputs, self._run)
+        """The network's inputs per camera, where they are not the configured one."""
+        self.verifier, self.fusion = paired_verifier(verifier, self.weights)
         self.flip = flip
         self.fine_window = fine_window
-        if backend == "auto":  # the backend `pcrgn seg export` chose, else ONNX Runtime if exported
-            measured = read_manifest(self.weights).get("backend")  # `load_weights` checked the file against it
-            backend = measured or ("onnxruntime" if graph_path(self.weights, "onnxruntime").is_file() else "torch")
-        self.backend = backend
-        if backend == "torch":
-            self._run = _TorchBackend(self.model, threads)
-        else:
-            onnx_path = graph_path(self.weights, backend)
-            if not onnx_path.is_file():
-                option = " --int8" if backend == "onnxruntime-int8" else ""
-                raise WeightsError(
-                    f"no ONNX graph {onnx_path.name} beside {self.weights}: run `pcrgn seg export{option}`"
-                )
-            self._run = _OnnxBackend(onnx_path, threads)
-        named = inputs if inputs is not None else self.info.get("inputs", {})
-        self.inputs = {camera: tuple((int(h), int(w)) for h, w in sizes) for camera, sizes in named.items()}
-        """The network's inputs per camera, where they are not the configured one."""
-        if any(not 1 <= len(sizes) <= 2 for sizes in self.inputs.values()):
-            raise ValueError(f"a camera takes one or two network inputs, got {self.inputs}")
-        fixed = getattr(self._run, "fixed_size", ())
-        if fixed and any(size != fixed for sizes in self.inputs.values() for size in sizes):
-            raise WeightsError(
-                f"ONNX graph {self._run.path} takes {fixed[1]}x{fixed[0]} images only, and these weights name other "
-                "inputs for some cameras: export it again with `pcrgn seg export`"
-            )
-        self.verifier, self.fusion = None, Fusion()
-        if verifier is True:
-            beside = self.weights.with_name(VERIFIER_FILE)
-            chosen = beside if beside.is_file() else None
-        else:
-            chosen = verifier or None
-        if chosen is not None:
-            check_pairing(Path(chosen), self.weights)
-            self.verifier, verifier_info = load_verifier(Path(chosen))
-            self.fusion = Fusion(**verifier_info.get("fusion", {}))
-        variants = ("+flip" if flip else "", "-no-verifier" if self.verifier is None else "")
-        self.name = "learned" + "".join(variants) + ("-whole-frame" if fine_window is None else "")
+        self.name = variant_name(flip, self.verifier is not None, fine_window)
         """As the registry names it (`perception/registry.py`): what a results file records."""
-        bar = self.info.get("score_threshold") if self.fusion.score_threshold is None else self.fusion.score_threshold
-        if postprocess is None:
-            postprocess = PostprocessConfig() if bar is None else PostprocessConfig(score_threshold=float(bar))
-        self.postprocess = postprocess
+        self.postprocess = runtime_postprocess(self.info, self.fusion) if postprocess is None else postprocess
         self._anchors = {self.input_size: self.model.anchors}
         self.seconds: list[float] = []
         """Wall time of each `detect` or `candidates` call (network and post-processing)."""

@@ -9,8 +9,9 @@ validation mask AP so far), `history.json` and `curves.png`. The batch of step s
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -20,47 +21,24 @@ from pcrgn.perception.learned.evaluate import detections_to_coco, mask_ap
 from pcrgn.perception.learned.loss import LossConfig, yolact_loss
 from pcrgn.perception.learned.model import Yolact, YolactConfig
 from pcrgn.perception.learned.postprocess import AP_POSTPROCESS, PostprocessConfig, detect
-from pcrgn.perception.learned.weights import load_weights, save_weights
-from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, require_counts, start_state
+from pcrgn.perception.learned.segmenter_weights import load_weights, save_weights
+from pcrgn.training import LossLog, Run, TrainingConfig, optimiser_step, start_state
 from pcrgn.training import plot_curves as curves
 
 LOSS_TERMS = ("classes", "boxes", "masks", "semantic", "total")
 
 
 @dataclass(frozen=True)
-class TrainConfig:
+class TrainConfig(TrainingConfig):
     """How a segmenter is trained."""
 
-    steps: int = 6000
-    batch_size: int = 8
-    lr: float = 2e-3
-    """Peak AdamW learning rate, after a linear warm-up, decayed by a cosine to 5% of it."""
     weight_decay: float = 5e-4
-    warmup: int = 200
-    checkpoint_every: int = 100
-    eval_every: int = 500
     val_limit: int = 300
     """Validation images scored at each evaluation (the first ones of the val set)."""
-    log_every: int = 20
-    seed: int = 0
-    threads: int = 2
-    """Torch CPU threads."""
     model: YolactConfig = field(default_factory=YolactConfig)
     loss: LossConfig = field(default_factory=LossConfig)
 
-    def __post_init__(self):
-        require_counts(
-            self, ("steps", "batch_size", "checkpoint_every", "eval_every", "val_limit", "log_every", "threads")
-        )
-        if self.lr <= 0 or self.warmup < 0:
-            raise ValueError("lr must be positive and warmup non-negative")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-def learning_rate(config: TrainConfig, step: int) -> float:
-    return cosine_rate(config.lr, config.warmup, config.steps, step)
+    counts: ClassVar[tuple[str, ...]] = (*TrainingConfig.counts, "val_limit")
 
 
 def batch_for(dataset: SegDataset, config: TrainConfig, step: int):
@@ -107,14 +85,14 @@ def train(data: Path, val_data: Path, out: Path, config: TrainConfig = TrainConf
     while state["step"] < config.steps:
         step = state["step"]
         for group in optimiser.param_groups:
-            group["lr"] = learning_rate(config, step)
+            group["lr"] = config.rate(step)
         images, targets = batch_for(train_set, config, step)
         generator = torch.Generator().manual_seed(config.seed * 1_000_003 + step)
         terms = yolact_loss(model(images), model.anchors, targets, config.loss, generator)
         optimiser_step(model, optimiser, terms["total"])
         state["step"] = step = step + 1
         state["wall"] = time.perf_counter() - started
-        losses.add(run, state, terms, f" lr {learning_rate(config, step - 1):.2e}")
+        losses.add(run, state, terms, f" lr {config.rate(step - 1):.2e}")
         if step % config.eval_every == 0 or step == config.steps:
             metrics = validate(model, val_set, config.val_limit)
             state["history"]["val"].append({"step": step, "ap": metrics["ap"], "ap50": metrics["ap50"]})

@@ -27,9 +27,9 @@ from pcrgn.perception.learned.boxes import box_iou
 from pcrgn.perception.learned.categories import OBJECT_IDS
 from pcrgn.perception.learned.crops import CROP_SIZE, LABELS, NOT_OBJECT, crop, mask_extent, window
 from pcrgn.perception.learned.postprocess import Instances, subset
-from pcrgn.training import LossLog, Run, cosine_rate, optimiser_step, require_counts, start_state
+from pcrgn.training import LossLog, Run, TrainingConfig, optimiser_step, start_state
 from pcrgn.training import plot_curves as curves
-from pcrgn.weights import WeightsError, load_payload, load_state, read_manifest, recorded_sha256, save_payload
+from pcrgn.weights_format import WeightsError, load_payload, load_state, read_manifest, recorded_sha256, save_payload
 
 FORMAT = "pcrgn-verifier-v1"
 VERIFIER_FILE = "verifier.pt"
@@ -187,27 +187,24 @@ def reread(model: Verifier, rgb: np.ndarray, found: Instances, fusion: Fusion, b
 
 # ----- training ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class VerifierTrainConfig:
+class VerifierTrainConfig(TrainingConfig):
+    """How a verifier is trained."""
+
     steps: int = 3000
     batch_size: int = 128
-    lr: float = 2e-3
-    weight_decay: float = 1e-4
     warmup: int = 100
-    label_smoothing: float = 0.05
-    checkpoint_every: int = 100
     eval_every: int = 250
     log_every: int = 50
-    seed: int = 0
-    threads: int = 2
+    label_smoothing: float = 0.05
     all_symmetries: bool = False
     """Augment with all eight symmetries of the square crop (vertical flips and transposes too), not
     only horizontal flips: a tool lying on a table shows any of them."""
     model: VerifierConfig = field(default_factory=VerifierConfig)
 
-    def __post_init__(self):
-        require_counts(self, ("steps", "batch_size", "checkpoint_every", "eval_every", "log_every", "threads"))
-        if self.lr <= 0 or self.warmup < 0 or not 0.0 <= self.label_smoothing < 1.0:
-            raise ValueError("lr must be positive, warmup non-negative and label_smoothing in [0, 1)")
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not 0.0 <= self.label_smoothing < 1.0:
+            raise ValueError(f"VerifierTrainConfig.label_smoothing must be in [0, 1), got {self.label_smoothing}")
 
 
 def load_crops(path: Path) -> dict[str, np.ndarray]:
@@ -264,7 +261,7 @@ def train_verifier(
     """Train (or resume) a verifier run in `out` on harvested crops; best.pt is the weights with the
     best val accuracy on the detections' crops. Returns the run's summary."""
     torch.set_num_threads(config.threads)
-    run = Run(out, asdict(config))
+    run = Run(out, config.to_dict())
     train_set, val_set = load_crops(train_crops), load_crops(val_crops)
     if len(train_set["labels"]) == 0:
         raise ValueError(f"{train_crops} holds no crops")
@@ -279,7 +276,7 @@ def train_verifier(
     while state["step"] < config.steps:
         step = state["step"]
         for group in optimiser.param_groups:
-            group["lr"] = cosine_rate(config.lr, config.warmup, config.steps, step)
+            group["lr"] = config.rate(step)
         rng = np.random.default_rng([config.seed, step])
         batch = torch.from_numpy(rng.choice(len(labels), size=min(config.batch_size, len(labels)), replace=False))
         logits = model(augment(crops[batch], rng, config.all_symmetries))

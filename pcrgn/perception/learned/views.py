@@ -1,7 +1,8 @@
 """Where the segmenter's training and evaluation frames are taken from: the robot's own views.
 
 `plan_views(layout, count)` gives `count` camera set-ups in a house, each deterministic from
-(scene seed, view index) alone. Four kinds, as the agents take frames:
+(scene seed, view index) alone. Four kinds, as the agents take frames (with PCRGN's pans, tilts
+and hand viewpoints, from `pcrgn.search.viewpoints`):
 
 - ``room``: the head camera at a random reachable free pose in a room, at one of PCRGN's
   look-around pans (`ROOM_PANS`) and its room tilt (`ROOM_TILT`), jittered a little.
@@ -26,21 +27,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pcrgn.geometry.transforms import make_pose
 from pcrgn.search.related import DELTA
+from pcrgn.search.viewpoints import FURNITURE_PANS, FURNITURE_TILT, HAND_VIEWS, ROOM_PANS, ROOM_TILT, hand_view_pose
 from pcrgn.sim.assets.objects import CATEGORIES as OBJECT_CATEGORIES
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.house.spec import HouseSpec
 from pcrgn.sim.planner import reachable_mask
 from pcrgn.sim.robot import ReachError, RobotConfig, base_pose, check_reach
-
-# The agents' own viewing constants (pcrgn/agents/pcrgn_agent.py; copied, since perception must
-# not import agents; tests/test_seg_collect.py checks they stay equal).
-ROOM_PANS = (0.0, 0.8, 1.6, 2.4, -0.8, -1.6, -2.4)
-FURNITURE_PANS = (0.0, 0.7, -0.7)
-ROOM_TILT, FURNITURE_TILT = 0.45, 0.65
-HAND_VIEWS = ((0.0, 0.28, 0.16), (1.0, 0.25, 0.16), (-1.0, 0.25, 0.16), (np.pi, 0.25, 0.12))
-"""(turn about the target from the robot's side, rad; height above it, m; distance out, m)."""
 
 KIND_CYCLE = (
     "approach",
@@ -283,7 +276,7 @@ def _hand_view(layout: SceneLayout, index: int, rng: np.random.Generator, obj: i
         height = min(height * rng.uniform(0.7, 1.6), max(ceiling - centre[2], 0.06))
         out *= rng.uniform(0.8, 1.8)
         aim = centre + rng.normal(0.0, [0.03, 0.03, 0.015])
-        hand = _hand_pose(centre, (x, y), turn, height, out, aim)
+        hand = hand_view_pose(centre, (x, y), turn, height, out, aim)
         if hand is None:
             continue
         try:
@@ -296,24 +289,6 @@ def _hand_view(layout: SceneLayout, index: int, rng: np.random.Generator, obj: i
 
 
 # ----- geometry ---------------------------------------------------------------------------------
-def _hand_pose(centre, base_xy, turn: float, height: float, out: float, aim) -> np.ndarray | None:
-    """PCRGN's hand viewpoint construction (the agent's `_hand_views`), looking at `aim`."""
-    back = np.array([base_xy[0] - centre[0], base_xy[1] - centre[1]])
-    back /= max(np.linalg.norm(back), 1e-9)
-    c, s = np.cos(turn), np.sin(turn)
-    side = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1], 0.0])
-    eye = np.asarray(centre) + np.array([0.0, 0.0, height]) + out * side
-    approach = np.asarray(aim) - eye
-    if np.linalg.norm(approach) < 1e-6:
-        return None
-    approach /= np.linalg.norm(approach)
-    closing = np.cross(approach, [0.0, 0.0, 1.0])
-    if np.linalg.norm(closing) < 1e-6:
-        return None
-    closing /= np.linalg.norm(closing)
-    return make_pose(np.stack([approach, closing, np.cross(approach, closing)], axis=1), eye)
-
-
 def _aim(layout: SceneLayout, pose, point) -> tuple[float, float]:
     """Head (pan, tilt) that centres `point` from the base `pose` (positive tilt looks down)."""
     x, y, yaw = pose

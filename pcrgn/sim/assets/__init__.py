@@ -1,1 +1,2 @@
-"""Procedural graspable objects built as unions of convex parts (see ``objects``)."""
+"""Procedural assets: the graspable objects (`objects`), unions of convex parts, the furniture
+(`furniture`), and the shapes both are built from (`shapes`)."""

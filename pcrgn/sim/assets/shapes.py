@@ -60,12 +60,6 @@ def transformed(
     return ConvexPart(verts, part.faces, part.rgba)
 
 
-def rot_x(angle: float) -> np.ndarray:
-    """Rotation matrix about x."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
 def rot_y(angle: float) -> np.ndarray:
     """Rotation matrix about y."""
     c, s = np.cos(angle), np.sin(angle)

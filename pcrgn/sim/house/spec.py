@@ -145,13 +145,6 @@ class HouseSpec:
                 return room
         raise ValueError(f"unknown room {name!r}; known: {', '.join(r.name for r in self.rooms)}")
 
-    def room_at(self, x: float, y: float) -> str | None:
-        """The room whose floor contains (x, y), or None (inside a wall or outside)."""
-        for room in self.rooms:
-            if room.contains(x, y):
-                return room.name
-        return None
-
     def support_surfaces(self) -> list[SupportSurface]:
         """Every support surface of every furniture piece, in world coordinates."""
         return [s for index in range(len(self.furniture)) for s in surfaces_of(self.furniture[index], index)]

@@ -1,0 +1,1 @@
+"""The centroid error that mask edge bleed causes, with and without clustering."""

@@ -1,0 +1,1 @@
+"""Force closure on point models against an exact reference on a box."""

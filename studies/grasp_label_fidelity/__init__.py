@@ -1,0 +1,1 @@
+"""Grasp labels against the benchmark's scores and the oracle's grasps."""

@@ -1,0 +1,1 @@
+"""The grasp labeller's rate beside the benchmark scorer's, and the split's projected label time."""

@@ -1,0 +1,1 @@
+"""How well the analytic grasp score predicts a physical lift."""

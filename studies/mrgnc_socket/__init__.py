@@ -1,0 +1,1 @@
+"""Socket-driven episodes against in-process ones."""

@@ -1,0 +1,1 @@
+"""Under the physical rules: which of PCRGN's own grasp candidates lift."""

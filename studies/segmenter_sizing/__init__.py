@@ -1,0 +1,1 @@
+"""The segmenter network's latency by width and input size."""
