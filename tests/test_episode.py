@@ -146,6 +146,7 @@ def test_placement_too_far_fails_but_keeps_search_and_grasp(world: World) -> Non
     assert episode.log.t_search is not None and episode.log.grasp == grasp > 0
 
 
+@pytest.mark.slow
 def test_only_the_first_ten_grasps_count_and_a_weak_one_lowers_the_mean(world: World) -> None:
     episode = arrived(world)
     good = good_grasps(episode, 10)

@@ -37,6 +37,7 @@ def stable(result: dict) -> dict:
     return {k: v for k, v in result.items() if k not in VOLATILE}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("agent", ["oracle", "baseline"])
 def test_same_seeds_give_the_same_episode_and_score_on_the_sim_clock(world: World, agent: str) -> None:
     config = EvalConfig(agent, "easy", clock="sim")
@@ -80,6 +81,18 @@ def test_evaluation_resumes_without_redoing_finished_episodes(tmp_path, crashing
     assert data["aggregate"]["n"] == 3 == len(result["episodes"])
     with pytest.raises(ValueError, match="different run"):
         evaluate(EvalConfig("crashing", "grasp", clock="sim"), [(0, 0)], out)
+
+
+@pytest.mark.slow
+def test_parallel_evaluation_on_ray_matches_the_serial_one(tmp_path) -> None:
+    config = EvalConfig("baseline", "easy", clock="sim")
+    pairs = [(0, 0), (1, 0)]
+    serial = evaluate(config, pairs, tmp_path / "serial.json")
+    parallel = evaluate(config, pairs, tmp_path / "ray.json", workers=2)
+    key = lambda e: (e["scene_seed"], e["episode_seed"])  # noqa: E731
+    assert [stable(e) for e in sorted(serial["episodes"], key=key)] == [
+        stable(e) for e in sorted(parallel["episodes"], key=key)
+    ]
 
 
 def test_a_fresh_evaluation_replaces_the_saved_episodes(tmp_path, crashing_agent) -> None:
@@ -129,6 +142,7 @@ def test_aggregate_by_hand() -> None:
     assert aggregate([])["n"] == 0
 
 
+@pytest.mark.slow
 def test_cli_eval_and_report_end_to_end(tmp_path) -> None:
     runner = CliRunner()
     out = tmp_path / "oracle.json"

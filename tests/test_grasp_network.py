@@ -236,6 +236,7 @@ def test_clearance_is_the_gap_to_the_nearest_point_above_the_support():
     assert gap == pytest.approx(np.linalg.norm([0.07, 0.01, 0.005]))
 
 
+@pytest.mark.slow
 def test_cluttered_summary_keeps_the_pieces_near_background(tiny_grasp_data, tmp_path):
     """Of pieces 5 cm, 20 cm and nothing away from background, only the first is cluttered; the
     picture of the most cluttered pieces is drawn for every detector."""

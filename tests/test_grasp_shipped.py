@@ -75,6 +75,7 @@ def detector() -> LearnedGraspDetector:
     return LearnedGraspDetector()
 
 
+@pytest.mark.golden
 @pytest.mark.parametrize("category, seed, yaw", GOLDEN)
 def test_golden_clouds_give_the_measured_top_grasps(detector, category, seed, yaw) -> None:
     request, posed = golden_request(category, seed, yaw)

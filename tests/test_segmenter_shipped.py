@@ -70,6 +70,7 @@ def golden_views(full_world):
     return list(iter_scene_views(GOLDEN_SCENE, 50, randomize=False, world=full_world, indices=GOLDEN_VIEWS, scale=1))
 
 
+@pytest.mark.golden
 @pytest.mark.parametrize("backend", ["onnxruntime-int8", "onnxruntime"])
 @pytest.mark.parametrize("flip", [False, True])
 def test_golden_frames_are_segmented_as_measured(golden_views, backend: str, flip: bool) -> None:
@@ -89,6 +90,7 @@ def test_golden_frames_are_segmented_as_measured(golden_views, backend: str, fli
     assert np.mean(ious) >= MEAN_IOU_BAR, (np.mean(ious), len(ious))
 
 
+@pytest.mark.golden
 def test_detections_at_the_agents_resolution(golden_views) -> None:
     segmenter = shared_segmenter("learned")
     rgb = golden_views[0].image
@@ -151,6 +153,7 @@ look confirms (the val split's normal track with them, three episodes a house: 4
 finished)."""
 
 
+@pytest.mark.slow
 def test_pcrgn_finds_the_target_on_the_normal_track_without_ground_truth(full_world) -> None:
     result = run_episode(EvalConfig("pcrgn", "normal", clock="sim"), SEARCH_SCENE, 0, full_world)
     assert result["segmenter"] == "learned"

@@ -43,6 +43,7 @@ def dataset(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_training_lowers_the_loss(dataset, tmp_path) -> None:
     train(dataset, dataset, tmp_path / "run", tiny(24, batch_size=4, lr=3e-3, log_every=4))
     history = json.loads((tmp_path / "run" / "history.json").read_text())
