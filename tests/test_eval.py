@@ -174,6 +174,13 @@ def test_cli_refuses_bad_input(tmp_path, args, message) -> None:
     assert message in result.output or message in str(result.exception)
 
 
+def test_a_run_refused_for_its_agent_leaves_no_output_folder(tmp_path) -> None:
+    out = tmp_path / "new" / "r.json"
+    result = CliRunner().invoke(app, ["eval", "--agent", "nobody", "--seeds", "0", "--out", str(out)])
+    assert result.exit_code == 2 and "unknown agent 'nobody'" in result.output
+    assert not out.parent.exists()
+
+
 @pytest.mark.parametrize("name", sorted(agents.AGENTS))
 def test_every_registered_agent_runs_an_episode(world: World, name: str) -> None:
     result = run_episode(EvalConfig(name, "easy", clock="sim"), 0, 3, world)

@@ -86,12 +86,12 @@ def eval_command(
 
     pairs = episode_pairs(split, seeds, episodes)
     options = agent_options(agent, agent_option)
-    writable_file(out)
     try:
         config = EvalConfig(agent, track, rules, clock, segmentation, segmenter, detector, options)
         header = config.header(_check_agent(config).provenance())
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
+    writable_file(out)  # after the agent's checks, so that a run refused for its agent leaves no folder
     _say_what_out_holds(out, header, pairs, fresh)
     try:
         result = evaluate(config, pairs, out, workers, address, fresh=fresh)
