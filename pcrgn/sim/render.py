@@ -33,18 +33,20 @@ class OffscreenRenderer:
         self._ids = np.empty((height, width, 3), dtype=np.uint8)
         self._depth = np.empty((height, width), dtype=np.float32)
 
-    def render(self, data: mujoco.MjData, camera_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(rgb uint8 HxWx3, depth float32 HxW metres, geom id int32 HxW with -1 = nothing)."""
+    def _update_scene(self, data: mujoco.MjData, camera: mujoco.MjvCamera) -> None:
+        """Make this context current and fill the scene from `data` as seen by `camera`."""
         self._gl.make_current()
-        self._camera.fixedcamid = camera_id
-        mujoco.mjv_updateScene(
-            self._model, data, self._option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
-        )
+        mujoco.mjv_updateScene(self._model, data, self._option, None, camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene)
         flags = self._scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
         flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
 
+    def render(self, data: mujoco.MjData, camera_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rgb uint8 HxWx3, depth float32 HxW metres, geom id int32 HxW with -1 = nothing)."""
+        self._camera.fixedcamid = camera_id
+        self._update_scene(data, self._camera)
+        flags = self._scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
         flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
         mujoco.mjr_render(self._viewport, self._scene, self._context)
@@ -57,6 +59,20 @@ class OffscreenRenderer:
         rgb = np.flipud(self._rgb).copy()
         depth = self._metric_depth(np.flipud(self._depth))
         return rgb, depth, self._geom_ids(np.flipud(self._ids))
+
+    def render_view(
+        self, data: mujoco.MjData, lookat: np.ndarray, distance: float, azimuth: float, elevation: float
+    ) -> np.ndarray:
+        """RGB (uint8 HxWx3) from a free third-person camera looking at `lookat` from `distance` (m),
+        `azimuth` and `elevation` (degrees, MuJoCo's convention): pictures of the robot itself."""
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        camera.lookat[:] = lookat
+        camera.distance, camera.azimuth, camera.elevation = distance, azimuth, elevation
+        self._update_scene(data, camera)
+        mujoco.mjr_render(self._viewport, self._scene, self._context)
+        mujoco.mjr_readPixels(self._rgb, None, self._viewport, self._context)
+        return np.flipud(self._rgb).copy()
 
     def _metric_depth(self, buffer: np.ndarray) -> np.ndarray:
         """Undo the (reversed-Z) perspective projection: buffer values to metres along the axis."""

@@ -14,10 +14,12 @@ import mujoco
 import numpy as np
 
 from pcrgn.geometry.transforms import quat_from_matrix, rotation_z
+from pcrgn.sim.arm.kinematics import ArmConfig
+from pcrgn.sim.arm.model import ROBOT_BITS, add_arm
 from pcrgn.sim.assets.objects import ObjectModel, make_object, part_masses
 from pcrgn.sim.house.spec import WALL_HEIGHT, HouseSpec
 from pcrgn.sim.robot import RobotConfig
-from pcrgn.sim.robot_model import add_robot
+from pcrgn.sim.robot_model import add_base_geoms, add_head_geoms, add_robot
 
 TIMESTEP = 0.002
 SETTLE_SECONDS = 0.6
@@ -33,6 +35,8 @@ FLOOR_COLOURS = {
     "parlor": (0.75, 0.72, 0.68),
 }
 WALL_RGBA = [0.93, 0.92, 0.88, 1.0]
+ROBOT_KINDS = ("free-hand", "moma")
+"""The robots a scene can carry: today's floating hand, or MOMA's lift and Kinova arm."""
 
 
 @dataclass
@@ -52,6 +56,10 @@ class Scene:
     object_dof: np.ndarray
     """Address in qvel of each object's free joint."""
     settle_report: dict[str, float] = field(default_factory=dict)
+    robot_kind: str = "free-hand"
+    """Which robot the scene carries (one of ROBOT_KINDS)."""
+    arm: ArmConfig | None = None
+    """MOMA's arm when `robot_kind` is "moma"; None for the free hand."""
 
     def object_pose(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """(position, 3x3 rotation) of object `index` now."""
@@ -60,9 +68,17 @@ class Scene:
 
 
 def build_scene(
-    house: HouseSpec, robot: RobotConfig, head_fovy: float, hand_fovy: float, max_image: tuple[int, int] = (640, 480)
+    house: HouseSpec,
+    robot: RobotConfig,
+    head_fovy: float,
+    hand_fovy: float,
+    max_image: tuple[int, int] = (640, 480),
+    robot_kind: str = "free-hand",
 ) -> Scene:
-    """Compile `house` with the robot into a model, then settle the objects."""
+    """Compile `house` with the robot (`robot_kind`, one of ROBOT_KINDS) into a model, then settle
+    the objects."""
+    if robot_kind not in ROBOT_KINDS:
+        raise ValueError(f"robot_kind must be one of {ROBOT_KINDS}, got {robot_kind!r}")
     spec = mujoco.MjSpec()
     spec.modelname = f"house_{house.seed}"
     spec.option.timestep = TIMESTEP
@@ -80,7 +96,11 @@ def build_scene(
     _add_walls(spec, house, body_instance)
     _add_furniture(spec, house, body_instance)
     models = _add_objects(spec, house, body_instance)
-    add_robot(spec, robot, head_fovy, hand_fovy)
+    arm = ArmConfig() if robot_kind == "moma" else None
+    if arm is None:
+        add_robot(spec, robot, head_fovy, hand_fovy)
+    else:
+        add_moma_robot(spec, robot, arm, head_fovy, hand_fovy)
     xmin, ymin, xmax, ymax = house.bounds
     spec.worldbody.add_light(
         pos=[(xmin + xmax) / 2, (ymin + ymax) / 2, 6.0],
@@ -107,17 +127,39 @@ def build_scene(
         bodies,
         np.array([model.jnt_qposadr[j] for j in joints], dtype=int),
         np.array([model.jnt_dofadr[j] for j in joints], dtype=int),
+        robot_kind=robot_kind,
+        arm=arm,
     )
     scene.settle_report = settle(scene)
     return scene
 
 
+def add_moma_robot(spec: mujoco.MjSpec, robot: RobotConfig, arm: ArmConfig, head_fovy: float, hand_fovy: float) -> None:
+    """MOMA in place of the free hand: the base and head (mocap bodies, today's geometry, touching
+    only the arm: ROBOT_BITS) and the lift and arm on the base, whose gripper carries the hand
+    camera and reuses the free hand's body and finger names."""
+    base = spec.worldbody.add_body(name="robot_base", mocap=True)
+    add_base_geoms(base, robot, contype=ROBOT_BITS, conaffinity=ROBOT_BITS)
+    head = spec.worldbody.add_body(name="robot_head", mocap=True)
+    add_head_geoms(head, head_fovy, contype=ROBOT_BITS, conaffinity=ROBOT_BITS)
+    add_arm(spec, base, arm, hand_fovy)
+
+
 def park_robot(scene: Scene) -> None:
-    """Move the robot's mocap bodies out of the house so it cannot touch anything."""
-    for name in ("robot_base", "robot_head", "robot_hand_target"):
+    """Move the robot's mocap bodies out of the house so it cannot touch anything; MOMA's arm
+    rides on its base, folded at rest and held there by its servos."""
+    mocaps = (
+        ("robot_base", "robot_head") if scene.arm is not None else ("robot_base", "robot_head", "robot_hand_target")
+    )
+    for name in mocaps:
         mocap = scene.model.body(name).mocapid[0]
         scene.data.mocap_pos[mocap] = PARKED
         scene.data.mocap_quat[mocap] = [1.0, 0.0, 0.0, 0.0]
+    if scene.arm is not None:
+        joints = [scene.model.joint(name) for name in scene.arm.joint_names]
+        scene.data.qpos[[scene.model.jnt_qposadr[j.id] for j in joints]] = scene.arm.rest
+        scene.data.ctrl[[scene.model.actuator(name).id for name in scene.arm.joint_names]] = scene.arm.rest
+        return
     hand = scene.model.joint("robot_hand")
     address = scene.model.jnt_qposadr[hand.id]
     scene.data.qpos[address : address + 7] = [*PARKED, 1.0, 0.0, 0.0, 0.0]

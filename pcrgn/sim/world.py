@@ -5,6 +5,11 @@ random free start pose. The agent then asks for sensor frames and the cost map, 
 base through the planner, points the head, moves the hand, executes grasps and places. Every
 action advances the simulated clock (`MotionTimes`). Bad input raises a clear error before
 anything changes, so a refused request leaves the world as it was.
+
+`WorldConfig.robot_kind` picks the robot: "free-hand" (the default: a floating hand inside a
+reach shell, moved in straight lines) or "moma" (MOMA's lift and Kinova arm: hand poses go
+through IK and a collision-free plan, whose trajectory's duration enters the clock; see
+`arm/motion.py`). Under "moma", grasps and physical placements are not executed yet.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ from pcrgn.geometry.transforms import (
     quat_from_matrix,
     wrap_angle,
 )
+from pcrgn.sim.arm.motion import ArmMotion, SceneArm
+from pcrgn.sim.arm.planning import check_joint_vector
 from pcrgn.sim.clock import MotionTimes, SimClock
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.house import HouseSpec, house
@@ -34,7 +41,9 @@ from pcrgn.sim.maps import SEARCH_RADIUS, house_costmap
 from pcrgn.sim.planner import UnreachableGoal, path_length, plan_path, reachable_mask
 from pcrgn.sim.replies import Move, PlacementError, SegmentationRefused
 from pcrgn.sim.robot import (
+    GRASP_MOTION,
     GRIPPER_MAX_WIDTH,
+    ReachError,
     RobotConfig,
     base_pose,
     check_camera,
@@ -43,7 +52,7 @@ from pcrgn.sim.robot import (
     head_pose,
     stowed_hand_pose,
 )
-from pcrgn.sim.scene import Scene, build_scene
+from pcrgn.sim.scene import ROBOT_KINDS, Scene, build_scene
 from pcrgn.sim.sensors import CameraRig
 
 START_CLEARANCE = 0.5
@@ -62,6 +71,12 @@ class WorldConfig:
     """Head RGB-D camera intrinsics."""
     hand_camera: Intrinsics = field(default_factory=Intrinsics.default)
     """Hand RGB-D camera intrinsics."""
+    robot_kind: str = "free-hand"
+    """The robot: "free-hand" (today's floating hand) or "moma" (MOMA's lift and Kinova arm)."""
+
+    def __post_init__(self) -> None:
+        if self.robot_kind not in ROBOT_KINDS:
+            raise ValueError(f"robot_kind must be one of {ROBOT_KINDS}, got {self.robot_kind!r}")
 
 
 @dataclass(frozen=True)
@@ -82,6 +97,7 @@ class World:
         self._scene: Scene | None = None
         self._settled_qpos: np.ndarray | None = None
         self._rig: CameraRig | None = None
+        self._arm: SceneArm | None = None
 
     # ----- episode set-up -------------------------------------------------------------------
     def reset(self, scene_seed: int, episode_seed: int, allow_segmentation: bool = False) -> None:
@@ -101,12 +117,21 @@ class World:
         self.clock = SimClock()
         self.held: int | None = None
         self._held_offset: np.ndarray | None = None
-        self._hand = Hand(scene)
         x, y, yaw = self._start_pose(episode_seed)
         self._base = np.array([x, y, yaw])
         self._pan, self._tilt = 0.0, 0.35
-        self._hand_pose = stowed_hand_pose(base_pose(x, y, yaw), self.config.robot)
-        self._hand.open_to(GRIPPER_MAX_WIDTH)
+        if self._arm is None:
+            self._hand = Hand(scene)
+            self._hand_pose = stowed_hand_pose(base_pose(x, y, yaw), self.config.robot)
+            self._hand.open_to(GRIPPER_MAX_WIDTH)
+        else:
+            self._arm_q = self._arm.config.rest.copy()
+            self._arm.open_fingers()
+        self.arm_motions: list[ArmMotion] = []
+        """The arm motions executed this episode (MOMA only), in order."""
+        self.max_penetration_m = 0.0
+        """The deepest contact of the arm with anything during this episode's motions, and where the
+        base stopped (m; MOMA only)."""
         self._sync()
 
     def load(self, scene_seed: int) -> HouseSpec:
@@ -122,7 +147,9 @@ class World:
         spec = house(scene_seed)
         head, hand = self.config.head_camera, self.config.hand_camera
         largest = (max(head.width, hand.width), max(head.height, hand.height))
-        self._scene = build_scene(spec, self.config.robot, head.fovy_deg, hand.fovy_deg, largest)
+        kind = self.config.robot_kind
+        self._scene = build_scene(spec, self.config.robot, head.fovy_deg, hand.fovy_deg, largest, kind)
+        self._arm = SceneArm(self._scene.model, self._scene.data, self._scene.arm) if kind == "moma" else None
         self._settled_qpos = self._scene.data.qpos.copy()
         self._costmap = house_costmap(spec.bounds, spec.walls, spec.furniture)
         self._reachable = reachable_mask(self._costmap, spec.doorways[0].center)
@@ -195,10 +222,15 @@ class World:
             mocap = scene.model.body(name).mocapid[0]
             data.mocap_pos[mocap] = pose[:3, 3]
             data.mocap_quat[mocap] = quat_from_matrix(pose[:3, :3])
-        self._hand.teleport(self._hand_pose)
+        if self._arm is None:
+            self._hand.teleport(self._hand_pose)
+        else:
+            self._arm.put(self._arm_q)
         if self.held is not None:
             self._carry()
         mujoco.mj_forward(scene.model, data)
+        if self._arm is not None:
+            self._hand_pose = self._arm.hand_pose_world()
 
     def _carry(self) -> None:
         """Keep the held object fixed in the hand while the robot moves kinematically."""
@@ -232,10 +264,15 @@ class World:
             raise UnreachableGoal(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is outside the map")
         path = plan_path(costmap, self._base[:2], goal[:2])
         seconds = self._drive_time(path, float(goal[2]))
+        if self._arm is not None and not np.array_equal(self._arm_q, self._arm.config.rest):
+            self.stow_hand()  # the arm drives folded; a refused stow refuses the drive
         self._base = goal.copy()
         self._base[2] = wrap_angle(goal[2])
-        self._hand_pose = stowed_hand_pose(self._base_matrix(), self.config.robot)
+        if self._arm is None:
+            self._hand_pose = stowed_hand_pose(self._base_matrix(), self.config.robot)
         self._sync()
+        if self._arm is not None:  # the folded arm sticks out past the cost map's robot radius
+            self.max_penetration_m = max(self.max_penetration_m, self._arm.resting_penetration(self._arm_q))
         self.clock.advance(seconds, "move_to")
         return Move(path, path_length(path), seconds)
 
@@ -268,8 +305,15 @@ class World:
         return seconds
 
     def move_hand(self, pose: np.ndarray) -> float:
-        """Move the hand (gripper frame, fingertips' origin) to a world pose within reach."""
+        """Move the hand (gripper frame, fingertips' origin) to a world pose within reach.
+
+        With the MOMA arm: IK from the current joints, a collision-free plan to the solution and its
+        execution; ReachError (UnreachablePose, MotionRefused) with the reason, nothing moved, when
+        there is none."""
         pose = _pose("hand pose", pose)
+        if self._arm is not None:
+            goal = self._arm.goal(invert_pose(self._base_matrix()) @ pose, self._arm_q)
+            return self._move_arm(goal.q, "move_hand", goal.seconds)
         check_reach(self._base_matrix(), pose, self.config.robot)
         seconds = self._hand_time(pose)
         self._hand_pose = pose
@@ -278,8 +322,78 @@ class World:
         return seconds
 
     def stow_hand(self) -> float:
-        """Bring the hand back to its rest pose in front of the base."""
+        """Bring the hand back to its rest pose in front of the base (MOMA: the arm's rest joints)."""
+        if self._arm is not None:
+            return self._move_arm(self._arm.config.rest, "stow_hand")
         return self.move_hand(stowed_hand_pose(self._base_matrix(), self.config.robot))
+
+    # ----- the MOMA arm ---------------------------------------------------------------------
+    def arm_joints(self) -> np.ndarray:
+        """The arm's joint vector: the lift height (m), then joints 1-6 (rad)."""
+        self._require_arm("arm_joints")
+        return self._arm_q.copy()
+
+    def set_arm_joints(self, q: np.ndarray) -> float:
+        """Move the arm to joint vector `q` along a collision-free plan; returns the seconds it took.
+        ValueError before anything moves for a vector of the wrong length, non-finite or outside the
+        limits (the lift's 0-0.49 m among them); MotionRefused when no plan is found."""
+        arm = self._require_arm("set_arm_joints")
+        return self._move_arm(check_joint_vector(q, arm.config, "goal"), "set_arm_joints")
+
+    def arm_can_reach(self, pose: np.ndarray) -> tuple[bool, str]:
+        """Whether the hand can be moved to world `pose` now (IK and a plan from the current
+        joints), and the reason when not. Nothing moves."""
+        arm = self._require_arm("arm_can_reach")
+        pose = _pose("hand pose", pose)
+        try:
+            arm.plan(self._arm_q, arm.goal(invert_pose(self._base_matrix()) @ pose, self._arm_q).q)
+        except ReachError as refusal:
+            return False, str(refusal)
+        return True, ""
+
+    def grasp_feasible(self, hand_pose: np.ndarray, target_object: int | None = None) -> tuple[bool, str]:
+        """Whether the arm can take the grasp whose hand pose (world) is `hand_pose` from where the
+        robot stands: IK at its pre-grasp and at the grasp (GRASP_MOTION), and a collision-free
+        straight approach between them. `target_object` (an object index), which the fingers reach
+        around, is not counted as an obstacle at the grasp and on the approach (it is at the
+        pre-grasp). The reason when not; nothing moves."""
+        arm = self._require_arm("grasp_feasible")
+        grasp = invert_pose(self._base_matrix()) @ _pose("grasp hand pose", hand_pose)
+        (_, (pregrasp_offset, _)), (_, (grasp_offset, _)) = GRASP_MOTION[:2]
+        q, solutions = self._arm_q, []
+        try:
+            for name, offset, ignored in (("pre-grasp", pregrasp_offset, None), ("grasp", grasp_offset, target_object)):
+                pose = grasp.copy()
+                pose[:3, 3] += offset * grasp[:3, 0]
+                result = arm.solve(pose, q, ignored)
+                if result.q is None:
+                    return False, f"{name} pose: {result.reason}"
+                q = result.q
+                solutions.append(q)
+            if not arm.approach_free(*solutions, target_object):
+                return False, "approach: the straight approach collides"
+        except ReachError as refusal:
+            return False, f"approach: {refusal}"
+        return True, ""
+
+    def _require_arm(self, what: str) -> SceneArm:
+        """The MOMA arm; ValueError naming `what` when this world has the free hand."""
+        if self._arm is None:
+            raise ValueError(f"{what} needs the MOMA arm (WorldConfig.robot_kind 'moma'); this world has the free hand")
+        return self._arm
+
+    def _move_arm(self, goal: np.ndarray, what: str, ik_seconds: float = 0.0) -> float:
+        """Plan from the current joints to `goal` (MotionRefused before anything moves), execute
+        the trajectory (kinematically: `arm/motion.py`) and charge its duration to the clock."""
+        arm = self._arm
+        plan = arm.plan(self._arm_q, goal)
+        penetration = arm.penetration(plan)
+        self._arm_q = np.array(goal, dtype=float)
+        self._sync()
+        self.clock.advance(plan.duration, what)
+        self.arm_motions.append(ArmMotion(what, ik_seconds, plan.seconds, plan.duration, plan.planned, penetration))
+        self.max_penetration_m = max(self.max_penetration_m, penetration)
+        return plan.duration
 
     def _hand_time(self, target: np.ndarray) -> float:
         times = self.config.times
@@ -295,6 +409,8 @@ class World:
         Refused (ReachError / ValueError) before anything moves when the grasp is malformed or
         its pre-grasp, grasp or lift pose is out of the arm's reach.
         """
+        if self._arm is not None:
+            raise ValueError("execute_grasp is not yet supported with the MOMA arm")
         if self.held is not None:
             raise ValueError("the gripper already holds an object; place it first")
         grasps = grasps if isinstance(grasps, GraspSet) else GraspSet(grasps)
@@ -324,6 +440,8 @@ class World:
         tables to that room's.
         """
         if object_index is None:
+            if self._arm is not None:
+                raise ValueError("placing a held object is not yet supported with the MOMA arm")
             if self.held is None:
                 raise PlacementError("nothing is held: grasp an object first or name the object to place")
             index = self.held
@@ -343,10 +461,16 @@ class World:
         scene.data.qvel[dof : dof + 6] = 0.0
         if self.held is not None:
             self.held, self._held_offset = None, None
-        self._hand.open_to(GRIPPER_MAX_WIDTH)
-        self._hand_pose = stowed_hand_pose(self._base_matrix(), self.config.robot)
-        self._sync()
-        self._hand.wait(0.3)
+        if self._arm is None:
+            self._hand.open_to(GRIPPER_MAX_WIDTH)
+            self._hand_pose = stowed_hand_pose(self._base_matrix(), self.config.robot)
+            self._sync()
+            self._hand.wait(0.3)
+        else:
+            self._sync()  # the arm stays where it is; the teleported object settles on the table
+            for _ in range(int(np.ceil(0.3 / scene.model.opt.timestep))):
+                mujoco.mj_step(scene.model, scene.data)
+            self._sync()
         self.clock.advance(self.config.times.place, "place")
         return Placement(index, surface.furniture_index, tuple(float(v) for v in position), self.config.times.place)
 

@@ -1,0 +1,142 @@
+"""MOMA's arm in a built house: IK, planning and the execution of its motions for the World.
+
+`SceneArm` binds the arm's solvers to one house scene (`scene.py` with robot_kind "moma"): a
+collision checker over the whole house, an IK solver sharing it, and the planner's settings.
+Nothing here moves the world until the World writes a motion's goal (`put`).
+
+Execution. A planned trajectory is executed kinematically: the World puts the arm at the
+trajectory's goal once it is accepted, as the free hand is teleported along its straight line,
+and the trajectory's duration is charged to the clock. The trajectory was planned and checked
+collision-free at 1 cm resolution, and the deepest contact of the states it passes through is
+measured at its samples every `PENETRATION_STEP` s (`max_penetration_m`). Objects are not pushed:
+the arm's geoms do not step the physics on the way, as a servo-driven execution would.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from pcrgn.sim.arm.collision import CollisionChecker
+from pcrgn.sim.arm.ik import GRASP_TOLERANCE, ArmIK, IKResult, IKSettings
+from pcrgn.sim.arm.kinematics import ArmConfig
+from pcrgn.sim.arm.planning import MotionPlan, PlannerSettings, max_penetration_along, plan_motion
+from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, ReachError
+
+PENETRATION_STEP = 0.02
+"""Seconds between the trajectory samples at which an executed motion's deepest contact is measured."""
+APPROACH_BUDGET = 0.05
+"""Seconds the planner may spend on a grasp's approach; only its straight segment counts anyway."""
+FINGERS = ("robot_finger_left", "robot_finger_right")
+
+
+class UnreachablePose(ReachError):
+    """A hand pose IK cannot solve; `reason` is one of ik.REASONS."""
+
+    def __init__(self, reason: str, detail: str) -> None:
+        super().__init__(f"{reason}: {detail}")
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class ArmMotion:
+    """One executed arm motion: what asked for it, its solve and plan times and what it swept."""
+
+    what: str
+    ik_seconds: float
+    """Wall time of the IK solve (0 for a joint-space goal)."""
+    planning_seconds: float
+    """Wall time of planning, simplification and timing."""
+    duration: float
+    """Seconds of robot time charged to the clock."""
+    planned: bool
+    """False when the straight joint-space segment was free and used as is."""
+    max_penetration_m: float
+    """The deepest contact of the arm along the trajectory (m)."""
+
+
+class SceneArm:
+    """The arm of a MOMA scene, with its IK solver and collision checker bound to the house.
+
+    Satisfies `ik.ArmWorldLike` (model, data, config, qpos_index), so the solver reads the
+    world's state (objects, base pose) at each query."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: ArmConfig) -> None:
+        self.model, self.data, self.config = model, data, config
+        joints = [model.joint(name).id for name in config.joint_names]
+        self.qpos_index = np.array([model.jnt_qposadr[j] for j in joints], dtype=int)
+        self.dof_index = np.array([model.jnt_dofadr[j] for j in joints], dtype=int)
+        self.actuator_index = np.array([model.actuator(name).id for name in config.joint_names], dtype=int)
+        self.finger_qpos = np.array([model.jnt_qposadr[model.joint(name).id] for name in FINGERS], dtype=int)
+        self.finger_actuators = np.array([model.actuator(name).id for name in FINGERS], dtype=int)
+        self.hand_site = model.site("arm_hand").id
+        self.planner = PlannerSettings()
+        self._solvers: dict[int | None, tuple[CollisionChecker, ArmIK]] = {}
+        self.solver()  # built with the scene, so that a motion's time is its own
+
+    # ----- state ----------------------------------------------------------------------------
+    def put(self, q: np.ndarray) -> None:
+        """Put the arm at `q`, at rest, its servos commanded there (the caller runs mj_forward)."""
+        self.data.qpos[self.qpos_index] = q
+        self.data.qvel[self.dof_index] = 0.0
+        self.data.ctrl[self.actuator_index] = q
+
+    def open_fingers(self, width: float = GRIPPER_MAX_WIDTH) -> None:
+        """Set the fingers `width` apart at once, their servos commanded there."""
+        half = float(np.clip(width, 0.0, GRIPPER_MAX_WIDTH)) / 2
+        self.data.qpos[self.finger_qpos] = half
+        self.data.ctrl[self.finger_actuators] = half
+
+    def hand_pose_world(self) -> np.ndarray:
+        """The hand frame's 4x4 pose in the world now (the `arm_hand` site)."""
+        pose = np.eye(4)
+        pose[:3, :3] = self.data.site_xmat[self.hand_site].reshape(3, 3)
+        pose[:3, 3] = self.data.site_xpos[self.hand_site]
+        return pose
+
+    # ----- queries (nothing moves) ----------------------------------------------------------
+    def solver(self, target_object: int | None = None) -> tuple[CollisionChecker, ArmIK]:
+        """The collision checker and IK solver, ignoring object `target_object`'s geoms when given
+        (a grasp's fingers reach around their target); each is built once per scene."""
+        if target_object not in self._solvers:
+            ignore = () if target_object is None else (f"object_{target_object}",)
+            checker = CollisionChecker(self.model, self.data, self.qpos_index, ignore=ignore)
+            self._solvers[target_object] = (checker, ArmIK(self, IKSettings(), checker))
+        return self._solvers[target_object]
+
+    def solve(self, target_base: np.ndarray, q_start: np.ndarray, target_object: int | None = None) -> IKResult:
+        """IK for the hand at `target_base` (base frame) from `q_start`, at the grasp tolerance."""
+        return self.solver(target_object)[1].solve(target_base, q_start, *GRASP_TOLERANCE)
+
+    def goal(self, target_base: np.ndarray, q_start: np.ndarray, target_object: int | None = None) -> IKResult:
+        """`solve`, raising UnreachablePose with IK's reason when it fails."""
+        result = self.solve(target_base, q_start, target_object)
+        if result.q is None:
+            raise UnreachablePose(
+                result.reason,
+                f"IK got the hand within {1000 * result.position_error:.1f} mm and "
+                f"{result.orientation_error:.3f} rad at best (tolerance {1000 * GRASP_TOLERANCE[0]:.0f} mm, "
+                f"{GRASP_TOLERANCE[1]} rad)",
+            )
+        return result
+
+    def plan(self, start: np.ndarray, goal: np.ndarray, settings: PlannerSettings | None = None) -> MotionPlan:
+        """A collision-free timed motion start -> goal, or MotionRefused with the reason."""
+        return plan_motion(self.solver()[0], self.config, start, goal, settings or self.planner)
+
+    def penetration(self, plan: MotionPlan) -> float:
+        """The deepest contact (m) of the arm along `plan`'s trajectory, sampled every PENETRATION_STEP s."""
+        return max_penetration_along(self.solver()[0], plan.trajectory, PENETRATION_STEP)
+
+    def resting_penetration(self, q: np.ndarray) -> float:
+        """The deepest contact (m) of the arm at `q` where it stands now (after the base drove)."""
+        return self.solver()[0].max_penetration(q)
+
+    def approach_free(self, q_pregrasp: np.ndarray, q_grasp: np.ndarray, target_object: int | None) -> bool:
+        """Whether the straight joint-space approach from the pre-grasp to the grasp is collision-free
+        (the planner's first test; a detour it would plan instead is no approach along the axis)."""
+        checker = self.solver(target_object)[0]
+        plan = plan_motion(checker, self.config, q_pregrasp, q_grasp, PlannerSettings(budget=APPROACH_BUDGET))
+        return not plan.planned

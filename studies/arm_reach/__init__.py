@@ -1,0 +1,1 @@
+"""How far MOMA's arm reaches over table tops from where the robot stands."""
