@@ -29,7 +29,8 @@ from tests.records import minimal_record
 
 ROOT = Path(__file__).resolve().parent.parent
 OLD_FILES = ("pcrgn_normal.json", "oracle_easy.json")
-"""Shipped results from before the provenance fields: PCRGN's holds `weights` at the top level, the oracle's nothing."""
+"""Results files shipped before the provenance fields (tests/data/old_results/): PCRGN's holds `weights` at the top
+level, the oracle's nothing."""
 PROVENANCE = {"pcrgn", "commit", "dirty", "date", "machine", "python", "mujoco", "torch", "ray"}
 
 
@@ -147,7 +148,7 @@ def test_a_rerun_under_another_rules_version_refuses_the_file(episodes_run, monk
 
 @pytest.mark.parametrize("name", OLD_FILES)
 def test_an_old_file_loads_validates_and_reports_but_is_not_resumed(name: str, tmp_path) -> None:
-    path = ROOT / "benchmarks" / "results" / name
+    path = ROOT / "tests" / "data" / "old_results" / name
     data = results.read(path)
     assert "provenance" not in data and data["aggregate"]["n"] == len(data["episodes"]) > 0
     assert markdown_table([data]).splitlines()[2].startswith(f"| {data['agent']} | {data['track']} |")
