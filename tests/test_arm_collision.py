@@ -11,6 +11,7 @@ from pcrgn.geometry.transforms import quat_from_matrix
 from pcrgn.sim.arm.collision import CollisionChecker
 from pcrgn.sim.arm.kinematics import ArmConfig, hand_pose
 from pcrgn.sim.arm.model import add_arm, arm_world
+from tests.arm_poses import HAND_FORWARD
 
 CONFIG = ArmConfig()
 
@@ -97,12 +98,12 @@ def test_lever_arms_bound_how_far_any_arm_point_moves(bare) -> None:
 
 
 def _world_with_a_free_box() -> tuple[mujoco.MjModel, mujoco.MjData, np.ndarray]:
-    """The arm at rest on a bare base, a 4 cm free cube centred between its fingertips, and a
+    """The arm hand forward on a bare base, a 4 cm free cube centred between its fingertips, and a
     static wall 1 cm past the fingertips along the approach: the cube reaches into it, the hand not."""
     spec = mujoco.MjSpec()
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1])
     add_arm(spec, spec.worldbody.add_body(name="robot_base"), CONFIG)
-    hand = hand_pose(CONFIG.rest, CONFIG)
+    hand = hand_pose(HAND_FORWARD, CONFIG)
     cube = spec.worldbody.add_body(name="cube", pos=hand[:3, 3].tolist())
     cube.add_freejoint(name="cube")
     cube.add_geom(name="cube", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.02, 0.02, 0.02], mass=0.1)
@@ -117,7 +118,7 @@ def _world_with_a_free_box() -> tuple[mujoco.MjModel, mujoco.MjData, np.ndarray]
     model = spec.compile()
     data = mujoco.MjData(model)
     index = np.array([model.jnt_qposadr[model.joint(n).id] for n in CONFIG.joint_names])
-    data.qpos[index] = CONFIG.rest
+    data.qpos[index] = HAND_FORWARD
     mujoco.mj_forward(model, data)
     return model, data, index
 
@@ -126,13 +127,13 @@ def test_a_carried_object_moves_with_the_hand_and_counts_as_arm() -> None:
     model, data, index = _world_with_a_free_box()
     free = CollisionChecker(model, data, index)
     carrying = CollisionChecker(model, data, index, carried="cube")
-    assert {c.other for c in free.contacts(CONFIG.rest)} == {"cube"}  # not held, the cube is in the fingers' way
-    assert carrying.in_collision(CONFIG.rest)
-    assert {(c.arm, c.other) for c in carrying.contacts(CONFIG.rest)} == {("cube", "wall")}  # not the grip
-    raised = CONFIG.rest.copy()
+    assert {c.other for c in free.contacts(HAND_FORWARD)} == {"cube"}  # not held, the cube is in the fingers' way
+    assert carrying.in_collision(HAND_FORWARD)
+    assert {(c.arm, c.other) for c in carrying.contacts(HAND_FORWARD)} == {("cube", "wall")}  # not the grip
+    raised = HAND_FORWARD.copy()
     raised[0] += 0.3  # the cube rises with the hand, clear of the wall
     assert not carrying.in_collision(raised)
-    assert np.array_equal(data.qpos[index], CONFIG.rest)
+    assert np.array_equal(data.qpos[index], HAND_FORWARD)
 
 
 def test_bad_arguments_are_named() -> None:

@@ -13,6 +13,7 @@ from pcrgn.geometry.transforms import make_pose, quat_from_matrix, rotation_z
 from pcrgn.sim.arm.ik import GRASP_TOLERANCE, MOVEIT_TOLERANCE, ArmIK, IKResult, IKSettings, rotation_angle, solve_ik
 from pcrgn.sim.arm.kinematics import ArmConfig, hand_pose
 from pcrgn.sim.arm.model import add_arm, arm_world
+from tests.arm_poses import HAND_FORWARD
 
 CONFIG = ArmConfig()
 REACHED = np.array([0.2, 0.4, 3.6, 1.2, 0.3, 2.5, -0.8])
@@ -156,11 +157,11 @@ def test_a_start_outside_the_limits_or_bad_tolerances_raise(ik: ArmIK) -> None:
 
 
 def test_the_same_inputs_and_seed_give_the_same_q(world) -> None:
-    far = np.array([0.13, 4.77, 1.12, 4.15, 4.65, 1.71, 4.97])  # the try from rest fails: restarts decide
+    far = np.array([0.13, 4.77, 1.12, 4.15, 4.65, 1.71, 4.97])  # the try from there fails: restarts decide
     target = hand_pose(far, CONFIG)
-    first = ArmIK(world, IKSettings(seed=0)).solve(target, CONFIG.rest)
-    again = ArmIK(world, IKSettings(seed=0)).solve(target, CONFIG.rest)
-    other = ArmIK(world, IKSettings(seed=1)).solve(target, CONFIG.rest)
+    first = ArmIK(world, IKSettings(seed=0)).solve(target, HAND_FORWARD)
+    again = ArmIK(world, IKSettings(seed=0)).solve(target, HAND_FORWARD)
+    other = ArmIK(world, IKSettings(seed=1)).solve(target, HAND_FORWARD)
     assert first.ok and first.restarts > 0
     assert np.array_equal(first.q, again.q) and first.iterations == again.iterations
     assert other.ok and not np.allclose(other.q, first.q)  # another seed, other starts: another solution

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import pcrgn.sim  # noqa: F401  (sets MUJOCO_GL before MuJoCo renders)
-from pcrgn.sim.arm.kinematics import ARM_JOINTS, ArmConfig, hand_pose, link_poses
+from pcrgn.sim.arm.kinematics import ARM_JOINTS, ArmConfig, hand_pose
 from pcrgn.sim.arm.model import ARM_BITS, EXCLUDED_PAIRS, HAND_BODIES, LINK_BODIES, ROBOT_BITS, ArmWorld, arm_world
 from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, RobotConfig
 from pcrgn.sim.robot_model import add_robot
@@ -79,16 +79,11 @@ def test_config_rejects_bad_fields() -> None:
         hand_pose(np.zeros(6), ArmConfig())
 
 
-def test_rest_is_collision_free_with_the_hand_forward_and_down(world: ArmWorld) -> None:
+def test_rest_is_collision_free_with_the_hand_ahead_above_table_height(world: ArmWorld) -> None:
     world.set_q(world.config.rest)
     assert world.data.ncon == 0
     hand = world.hand_pose_world()
-    assert RobotConfig().base_radius < hand[0, 3] < 0.7 and abs(hand[1, 3]) < 0.05
-    assert 0.4 < hand[2, 3] < 0.7
-    approach = hand[:3, 0]
-    assert approach[0] > 0.5 and approach[2] < -0.5
-    links = np.array([pose[:3, 3] for pose in link_poses(world.config.rest, world.config)])
-    assert links[:, 2].max() < 0.8, "the folded arm stays below the head camera's usual view"
+    assert 0.1 < hand[0, 3] < RobotConfig().base_radius and hand[2, 3] > 0.75, "the hand rests above the table tops"
 
 
 def test_fingers_open_to_the_rules_width(world: ArmWorld) -> None:
@@ -137,6 +132,7 @@ def test_collision_bits_follow_the_scene_convention(world: ArmWorld) -> None:
         geom = model.geom(name)
         assert geom.contype == ROBOT_BITS and geom.conaffinity == ROBOT_BITS
         assert not (geom.contype & 1 or geom.conaffinity & 1), "the robot's body does not touch the house"
+    world.set_q(world.config.rest)
     hand = world.hand_pose_world()
     boxed = arm_world(boxes=((tuple(hand[:3, 3]), (0.05, 0.05, 0.05)),))
     assert any("box_0" in (boxed.model.geom(c.geom1).name, boxed.model.geom(c.geom2).name) for c in boxed.data.contact)
@@ -148,7 +144,7 @@ def test_position_servos_settle_and_hold_against_gravity() -> None:
     for target in SERVO_TARGETS:
         world.set_q(world.config.rest)
         data.ctrl[world.actuator_index] = target
-        for _ in range(1500):
+        for _ in range(2500):
             mujoco.mj_step(model, data)
         assert data.ncon == 0
         assert np.abs(world.q() - target).max() < 1e-3

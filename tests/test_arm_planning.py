@@ -14,17 +14,20 @@ from pcrgn.sim.arm.model import arm_world
 from pcrgn.sim.arm.planning import (
     MotionRefused,
     PlannerSettings,
+    farthest_in_sight,
     max_penetration_along,
     motion_resolution,
     plan_motion,
+    segment_free,
 )
 from pcrgn.sim.arm.timing import time_path
 from pcrgn.sim.robot import ReachError
+from tests.arm_poses import HAND_FORWARD
 
 CONFIG = ArmConfig()
-LOW, HIGH = CONFIG.rest.copy(), CONFIG.rest.copy()
+LOW, HIGH = HAND_FORWARD.copy(), HAND_FORWARD.copy()
 LOW[0], HIGH[0] = 0.0, 0.35
-"""Rest with the lift at its lowest and 35 cm up: the straight motion between raises the hand."""
+"""The hand forward with the lift at its lowest and 35 cm up: the straight motion between raises the hand."""
 STEP = 0.002
 
 
@@ -65,6 +68,21 @@ def test_a_motion_around_a_box_is_found_and_every_sampled_state_is_free(blocked,
     for a, b in itertools.pairwise(detour.waypoints):
         count = int(np.ceil(np.linalg.norm(b - a) / step))
         assert not any(checker.in_collision(a + (b - a) * k / count) for k in range(count + 1))
+
+
+def test_farthest_in_sight_skips_waypoints_only_where_the_straight_way_is_free(blocked, detour) -> None:
+    _, checker = blocked
+    step = motion_resolution(checker, 0.01)
+    first, second = detour.waypoints[:2]
+    padded = np.vstack([first, (first + second) / 2, detour.waypoints[1:]])  # a waypoint on a free segment
+    kept = farthest_in_sight(checker, padded, step)
+    assert 3 <= len(kept) <= len(detour.waypoints), "the padding goes, a corner round the box stays"
+    assert np.array_equal(kept[0], LOW) and np.array_equal(kept[-1], HIGH)
+    assert all(segment_free(checker, a, b, step) for a, b in itertools.pairwise(kept))
+    world = arm_world()
+    bare = CollisionChecker(world.model, world.data, world.qpos_index)
+    zigzag = np.array([LOW, LOW + 0.1, LOW - 0.1, HIGH])
+    assert np.array_equal(farthest_in_sight(bare, zigzag, step), zigzag[[0, 3]]), "in free space, start to goal"
 
 
 def test_a_1_cm_plate_across_the_straight_way_is_not_skipped() -> None:

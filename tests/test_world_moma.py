@@ -150,7 +150,7 @@ def test_grasp_feasibility_needs_both_poses_and_the_approach(at_table: tuple[Wor
     deep = _top_down_grasp(world, sugar_box, 0.08)  # the palm reaches into the box
     assert world.grasp_feasible(deep) == (False, "grasp pose: collision")
     assert world.grasp_feasible(deep, target_object=sugar_box) == (True, "")
-    with pytest.raises(ValueError, match="not yet supported with the MOMA arm"):
+    with pytest.raises(ValueError, match="not a rotation matrix"):  # validated as the free hand's
         world.execute_grasp(np.zeros((1, 17)))
 
 
@@ -165,12 +165,12 @@ def test_driving_stows_the_arm_first_and_reset_clears_the_record(moma: World) ->
     assert moma.arm_motions == [] and moma.max_penetration_m == 0.0 and moma.clock.now == 0.0
 
 
-def test_mrgnc_placement_teleports_and_physical_placement_is_refused(at_table: tuple[World, float]) -> None:
+def test_mrgnc_placement_teleports_and_the_arm_stays(at_table: tuple[World, float]) -> None:
     world, _ = at_table
     joints = world.arm_joints()
     placement = world.place(object_index=0)
     assert placement.seconds == world.clock.log[-1][1] and np.array_equal(world.arm_joints(), joints)
-    with pytest.raises(ValueError, match="not yet supported with the MOMA arm"):
+    with pytest.raises(ValueError, match="nothing is held"):  # physical placement: tests/test_world_moma_grasp.py
         world.place()
 
 

@@ -11,6 +11,7 @@ about 2 m/s and kick small round objects out before they are held.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -90,29 +91,12 @@ class Hand:
             data.qpos[qpos] = half
 
     def close(self, speed: float = CLOSE_SPEED, settle: float = SETTLE_SECONDS) -> float:
-        """Close the fingers, their commanded opening shrinking at `speed`, while stepping
-        physics; they stop where the object stops them. Returns seconds."""
-        data, timestep = self.scene.data, self.scene.model.opt.timestep
-        start = [float(data.ctrl[actuator]) for actuator in self.actuators]
-        steps = int(np.ceil((max(start) / (speed / 2) + settle) / timestep))
-        for k in range(1, steps + 1):
-            for actuator, half in zip(self.actuators, start):
-                data.ctrl[actuator] = max(0.0, half - speed / 2 * k * timestep)
-            mujoco.mj_step(self.scene.model, data)
-        return steps * timestep
+        """Close the fingers at `speed` while stepping physics (`close_fingers`); returns seconds."""
+        return close_fingers(self.scene, self.actuators, speed, settle)
 
     def touching(self) -> dict[int, set[int]]:
         """Object index -> the finger geoms in contact with it."""
-        scene, data = self.scene, self.scene.data
-        body_to_object = {int(b): i for i, b in enumerate(scene.object_bodies)}
-        touches: dict[int, set[int]] = {}
-        for contact in data.contact[: data.ncon]:
-            for finger, other in ((contact.geom1, contact.geom2), (contact.geom2, contact.geom1)):
-                if finger in self.finger_geoms:
-                    obj = body_to_object.get(int(scene.model.geom_bodyid[other]))
-                    if obj is not None:
-                        touches.setdefault(obj, set()).add(int(finger))
-        return touches
+        return finger_touches(self.scene, self.finger_geoms)
 
     def move_linear(self, target: np.ndarray, speed: float) -> float:
         """Move the hand in a straight line to `target` while stepping physics; returns seconds."""
@@ -127,10 +111,7 @@ class Hand:
         return steps * self.scene.model.opt.timestep
 
     def wait(self, seconds: float) -> float:
-        steps = int(np.ceil(seconds / self.scene.model.opt.timestep))
-        for _ in range(steps):
-            mujoco.mj_step(self.scene.model, self.scene.data)
-        return steps * self.scene.model.opt.timestep
+        return step_physics(self.scene, seconds)
 
 
 def execute_grasp(hand: Hand, grasp_pose: np.ndarray, width: float) -> GraspOutcome:
@@ -139,7 +120,7 @@ def execute_grasp(hand: Hand, grasp_pose: np.ndarray, width: float) -> GraspOutc
     approach = grasp_pose[:3, 0]
     pregrasp = grasp_pose.copy()
     pregrasp[:3, 3] -= PREGRASP_DISTANCE * approach
-    heights = np.array([scene.object_pose(i)[0][2] for i in range(len(scene.object_bodies))])
+    heights = object_heights(scene)
 
     hand.open_to(min(GRIPPER_MAX_WIDTH, width + 0.02))
     hand.teleport(pregrasp)
@@ -150,8 +131,61 @@ def execute_grasp(hand: Hand, grasp_pose: np.ndarray, width: float) -> GraspOutc
     lifted[2, 3] += LIFT_HEIGHT
     seconds += hand.move_linear(lifted, APPROACH_SPEED)
     seconds += hand.wait(HOLD_SECONDS)
+    return lift_outcome(scene, hand.touching(), heights, seconds)
 
-    touches = hand.touching()
+
+def step_physics(scene: Scene, seconds: float) -> float:
+    """Step physics for `seconds` (rounded up to whole steps), every command held; returns the seconds stepped."""
+    steps = int(np.ceil(seconds / scene.model.opt.timestep))
+    for _ in range(steps):
+        mujoco.mj_step(scene.model, scene.data)
+    return steps * scene.model.opt.timestep
+
+
+def object_heights(scene: Scene) -> np.ndarray:
+    """(N,) the objects' centre heights now (m): the reference of a grasp's lift test."""
+    return np.array([scene.object_pose(i)[0][2] for i in range(len(scene.object_bodies))])
+
+
+def close_fingers(
+    scene: Scene,
+    actuators: Sequence[int],
+    speed: float = CLOSE_SPEED,
+    settle: float = SETTLE_SECONDS,
+    on_step: Callable[[], None] | None = None,
+) -> float:
+    """Close the fingers of `actuators`, their commanded opening shrinking at `speed`, while stepping
+    physics; they stop where the object stops them. Whatever else is servoed holds its command (the
+    arm's joints). Shared by the free hand and the arm, which measures contacts `on_step`. Returns seconds."""
+    data, timestep = scene.data, scene.model.opt.timestep
+    start = [float(data.ctrl[actuator]) for actuator in actuators]
+    steps = int(np.ceil((max(start) / (speed / 2) + settle) / timestep))
+    for k in range(1, steps + 1):
+        for actuator, half in zip(actuators, start):
+            data.ctrl[actuator] = max(0.0, half - speed / 2 * k * timestep)
+        mujoco.mj_step(scene.model, data)
+        if on_step is not None:
+            on_step()
+    return steps * timestep
+
+
+def finger_touches(scene: Scene, finger_geoms: set[int]) -> dict[int, set[int]]:
+    """Object index -> the geoms of `finger_geoms` in contact with it now."""
+    data = scene.data
+    body_to_object = {int(b): i for i, b in enumerate(scene.object_bodies)}
+    touches: dict[int, set[int]] = {}
+    for contact in data.contact[: data.ncon]:
+        for finger, other in ((contact.geom1, contact.geom2), (contact.geom2, contact.geom1)):
+            if finger in finger_geoms:
+                obj = body_to_object.get(int(scene.model.geom_bodyid[other]))
+                if obj is not None:
+                    touches.setdefault(obj, set()).add(int(finger))
+    return touches
+
+
+def lift_outcome(scene: Scene, touches: dict[int, set[int]], heights: np.ndarray, seconds: float) -> GraspOutcome:
+    """The lift test after a grasp's lift and hold: an object touched by both fingers that rose more
+    than LIFTED_RISE above its height in `heights` (`object_heights` before the grasp) is held."""
     rises = {i: float(scene.object_pose(i)[0][2] - heights[i]) for i in touches}
     held = [i for i, fingers in touches.items() if len(fingers) == 2 and rises[i] > LIFTED_RISE]
     if held:

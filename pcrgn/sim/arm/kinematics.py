@@ -91,10 +91,14 @@ class ArmConfig:
     in about 0.5 s, the lift in 0.2 s."""
     effort: np.ndarray = field(default_factory=lambda: np.array((400.0, 30.5, 30.5, 30.5, 6.8, 6.8, 6.8)))
     """Force and torque limits (N, N m): Kinova's URDF for joints 1-6; the lift's is an assumption."""
-    rest: np.ndarray = field(default_factory=lambda: np.array((0.0, 0.0, 5.38, 5.47, 0.0, 2.45, 0.0)))
-    """The folded start of every motion: the lift lowest, the elbow up and back in front of the mast,
-    the hand 0.55 m in front of the base and 0.50 m high, pointing forward and 45 degrees down; the
-    arm's top at 0.76 m, below the head camera's usual view, and 2 cm clear of the base drum."""
+    rest: np.ndarray = field(default_factory=lambda: np.array((0.0, 0.42, 5.45, 4.54, -2.26, 5.35, -2.84)))
+    """The folded start of every motion and the drive pose: the lift lowest, the upper arm up, the
+    forearm folded down beside it, the hand 0.24 m in front of the base and 0.78 m high (above the
+    ~0.71-0.75 m table tops), pointing right and 27 degrees down. Every link lies within 0.354 m of
+    the base's axis: the shoulder, fixed by the mount at the lift's lowest, sticks 5.4 cm past the
+    base's 0.3 m radius, the rest folds inside. The arm's top is at 0.93 m, out of the head camera's
+    frame at pan 0, tilt 0.45. Chosen by `studies/arm_world`: most moves to a table top are one
+    straight segment from here."""
     mount: tuple[float, float, float] = (0.034, -0.001, 0.3335 + MOUNT_RAISE)
     """The arm base's origin at the lift's lowest, in the base frame (m)."""
     joint_origins: tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...] = J2S6S200_JOINTS

@@ -9,7 +9,9 @@ trajectory's goal once it is accepted, as the free hand is teleported along its 
 and the trajectory's duration is charged to the clock. The trajectory was planned and checked
 collision-free at 1 cm resolution, and the deepest contact of the states it passes through is
 measured at its samples every `PENETRATION_STEP` s (`max_penetration_m`). Objects are not pushed:
-the arm's geoms do not step the physics on the way, as a servo-driven execution would.
+the arm's geoms do not step the physics on the way. Where the arm handles an object (a grasp's
+approach, closing and lift, a placement's lowering), `servo.py` executes it by the physics instead.
+A held object is attached to the motion checks (`carry`).
 """
 
 from __future__ import annotations
@@ -71,9 +73,11 @@ class SceneArm:
         self.actuator_index = np.array([model.actuator(name).id for name in config.joint_names], dtype=int)
         self.finger_qpos = np.array([model.jnt_qposadr[model.joint(name).id] for name in FINGERS], dtype=int)
         self.finger_actuators = np.array([model.actuator(name).id for name in FINGERS], dtype=int)
+        self.finger_geoms = {model.geom(name).id for name in FINGERS}
         self.hand_site = model.site("arm_hand").id
         self.planner = PlannerSettings()
         self._solvers: dict[int | None, tuple[CollisionChecker, ArmIK]] = {}
+        self._carrying: CollisionChecker | None = None
         self.solver()  # built with the scene, so that a motion's time is its own
 
     # ----- state ----------------------------------------------------------------------------
@@ -106,33 +110,58 @@ class SceneArm:
             self._solvers[target_object] = (checker, ArmIK(self, IKSettings(), checker))
         return self._solvers[target_object]
 
-    def solve(self, target_base: np.ndarray, q_start: np.ndarray, target_object: int | None = None) -> IKResult:
-        """IK for the hand at `target_base` (base frame) from `q_start`, at the grasp tolerance."""
-        return self.solver(target_object)[1].solve(target_base, q_start, *GRASP_TOLERANCE)
+    def solve(
+        self,
+        target_base: np.ndarray,
+        q_start: np.ndarray,
+        target_object: int | None = None,
+        tolerance: tuple[float, float] = GRASP_TOLERANCE,
+    ) -> IKResult:
+        """IK for the hand at `target_base` (base frame) from `q_start`, within `tolerance` (m, rad;
+        the grasp tolerance unless told)."""
+        return self.solver(target_object)[1].solve(target_base, q_start, *tolerance)
 
-    def goal(self, target_base: np.ndarray, q_start: np.ndarray, target_object: int | None = None) -> IKResult:
+    def goal(
+        self,
+        target_base: np.ndarray,
+        q_start: np.ndarray,
+        target_object: int | None = None,
+        tolerance: tuple[float, float] = GRASP_TOLERANCE,
+    ) -> IKResult:
         """`solve`, raising UnreachablePose with IK's reason when it fails."""
-        result = self.solve(target_base, q_start, target_object)
+        result = self.solve(target_base, q_start, target_object, tolerance)
         if result.q is None:
             raise UnreachablePose(
                 result.reason,
                 f"IK got the hand within {1000 * result.position_error:.1f} mm and "
-                f"{result.orientation_error:.3f} rad at best (tolerance {1000 * GRASP_TOLERANCE[0]:.0f} mm, "
-                f"{GRASP_TOLERANCE[1]} rad)",
+                f"{result.orientation_error:.3f} rad at best (tolerance {1000 * tolerance[0]:.0f} mm, "
+                f"{tolerance[1]} rad)",
             )
         return result
 
+    def carry(self, object_index: int | None) -> None:
+        """Attach object `object_index` to the hand for the motion checks from now on, at its pose in
+        the hand now (the arm holds it); None detaches it."""
+        carried = None if object_index is None else f"object_{object_index}"
+        self._carrying = (
+            None if carried is None else CollisionChecker(self.model, self.data, self.qpos_index, carried=carried)
+        )
+
+    def checker(self) -> CollisionChecker:
+        """The motion checker: the arm, with the carried object when one is attached (`carry`)."""
+        return self._carrying if self._carrying is not None else self.solver()[0]
+
     def plan(self, start: np.ndarray, goal: np.ndarray, settings: PlannerSettings | None = None) -> MotionPlan:
-        """A collision-free timed motion start -> goal, or MotionRefused with the reason."""
-        return plan_motion(self.solver()[0], self.config, start, goal, settings or self.planner)
+        """A collision-free timed motion start -> goal (with the carried object), or MotionRefused with the reason."""
+        return plan_motion(self.checker(), self.config, start, goal, settings or self.planner)
 
     def penetration(self, plan: MotionPlan) -> float:
         """The deepest contact (m) of the arm along `plan`'s trajectory, sampled every PENETRATION_STEP s."""
-        return max_penetration_along(self.solver()[0], plan.trajectory, PENETRATION_STEP)
+        return max_penetration_along(self.checker(), plan.trajectory, PENETRATION_STEP)
 
     def resting_penetration(self, q: np.ndarray) -> float:
         """The deepest contact (m) of the arm at `q` where it stands now (after the base drove)."""
-        return self.solver()[0].max_penetration(q)
+        return self.checker().max_penetration(q)
 
     def approach_free(self, q_pregrasp: np.ndarray, q_grasp: np.ndarray, target_object: int | None) -> bool:
         """Whether the straight joint-space approach from the pre-grasp to the grasp is collision-free

@@ -4,12 +4,14 @@ A motion is planned before anything moves, and refused with its reason when it c
 a start or goal outside the joint limits or in collision, or no plan within the time budget.
 A straight joint-space segment from start to goal that is already collision-free is used as is.
 Otherwise RRT-Connect searches in lift-plus-joint space, first the box around start and goal,
-then the whole box of the joint limits, with MuJoCo's contacts as the state validity check, and
-OMPL's path simplifier shortens what it finds (each change re-checked). Motions are checked at a
-resolution that no point of the arm moves more than `PlannerSettings.resolution` between two
-checked states (from the checker's lever arms), so a 1 cm obstacle cannot be skipped. OMPL's
-random generator is seeded per motion, so a run on the simulated clock plans the same motions
-every time (unless a search runs out of time, which depends on the machine).
+then the whole box of the joint limits, with MuJoCo's contacts as the state validity check.
+OMPL's path simplifier shortens what it finds (each change re-checked), and a last pass joins
+each kept waypoint straight to the farthest later one in sight (`farthest_in_sight`), kept when
+its trajectory is faster. Motions are checked at a resolution that no point of the arm moves
+more than `PlannerSettings.resolution` between two checked states (from the checker's lever
+arms), so a 1 cm obstacle cannot be skipped. OMPL's random generator is seeded per motion, so a
+run on the simulated clock plans the same motions every time (unless a search runs out of time,
+which depends on the machine).
 """
 
 from __future__ import annotations
@@ -77,7 +79,8 @@ class PlannerSettings:
     simplify: Simplify = "shortcut"
     """How OMPL's path simplifier treats a planned path: "shortcut" (two rounds of vertex removal
     and partial shortcuts, then vertex removal), "max" (`simplifyMax`: shortcuts until nothing
-    improves, then B-spline smoothing), "bspline" ("shortcut", then B-spline smoothing) or "none".
+    improves, then B-spline smoothing), "bspline" ("shortcut", then B-spline smoothing) or "none";
+    "shortcut" ends with `farthest_in_sight`.
     The trajectory rests at every waypoint, so smoothing's many waypoints make a motion slower;
     `studies/arm_planning` measured the choices."""
 
@@ -171,8 +174,22 @@ def plan_motion(
         found = _search(checker, box, step, start, goal, max(budget, 0.0), settings)
         if found is not None:
             planned_length, waypoints = found
-            return MotionPlan(waypoints, time_path(waypoints, config), True, planned_length, _since(began))
+            trajectory = time_path(waypoints, config)
+            if settings.simplify == "shortcut":
+                shortcut = farthest_in_sight(checker, waypoints, step)
+                waypoints, trajectory = _faster_of(waypoints, trajectory, shortcut, config)
+            return MotionPlan(waypoints, trajectory, True, planned_length, _since(began))
     raise MotionRefused("no plan within budget", f"RRT-Connect found no path in {settings.budget:g} s")
+
+
+def _faster_of(
+    waypoints: np.ndarray, trajectory: Trajectory, shortcut: np.ndarray, config: ArmConfig
+) -> tuple[np.ndarray, Trajectory]:
+    """(waypoints, trajectory) of the path that executes faster, `waypoints` or its `shortcut`: one
+    straight segment in place of two is shorter, but its rest-to-rest time need not be (its
+    direction may meet tighter limits), so both are timed."""
+    timed = time_path(shortcut, config)
+    return (shortcut, timed) if timed.duration < trajectory.duration else (waypoints, trajectory)
 
 
 def _search_boxes(
@@ -217,6 +234,19 @@ def _search(
     waypoints = np.array([[state[i] for i in range(7)] for state in path.getStates()])
     waypoints[0], waypoints[-1] = start, goal
     return planned_length, waypoints
+
+
+def farthest_in_sight(checker: CollisionChecker, waypoints: np.ndarray, step: float) -> np.ndarray:
+    """`waypoints` ((K, 7)) with each kept waypoint joined straight to the farthest later one whose
+    segment is collision-free (checked every `step`), skipping those between: fewer waypoints for
+    the trajectory to rest at. OMPL's vertex removal tries random pairs; this pass, deterministic,
+    tries every later waypoint."""
+    kept, last = [0], len(waypoints) - 1
+    while kept[-1] < last:
+        i = kept[-1]
+        j = next(j for j in range(last, i, -1) if j == i + 1 or segment_free(checker, waypoints[i], waypoints[j], step))
+        kept.append(j)
+    return waypoints[kept]
 
 
 def max_penetration_along(checker: CollisionChecker, trajectory: Trajectory, step: float) -> float:
