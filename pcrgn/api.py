@@ -60,6 +60,7 @@ def evaluate(
     address: str | None = None,
     out: Path | str | None = None,
     agent_options: Mapping[str, object] | None = None,
+    robot: str = "free-hand",
 ) -> dict:
     """Run `agent` (a registered name, a `module:Class` spec, an entry-point name or an `Agent`
     subclass) on episode seeds 0..episodes-1 of each scene and return the results.
@@ -68,13 +69,14 @@ def evaluate(
     `pcrgn eval --out`; without it they are kept in a temporary file. `agent_options` set fields
     of the agent's config by name, as `pcrgn eval --agent-option` does (PCRGN's:
     `pcrgn.agents.pcrgn_config.PcrgnConfig`), e.g. `{"place_tries": 4, "room_pans": (0.0, 0.8)}`.
+    `robot`: "free-hand" (the floating hand, the default while the MOMA arm is being built) or "moma".
     Bad input raises ValueError before any episode runs.
     """
     if episodes < 1 or workers < 1:
         raise ValueError(f"episodes and workers must be at least 1, got {episodes} and {workers}")
     pairs = [(scene, episode) for scene in scene_seeds(seeds, split) for episode in range(episodes)]
     name = agent_name(agent, workers, address)
-    config = EvalConfig(name, track, rules, clock, segmentation, agent_options=dict(agent_options or {}))
+    config = EvalConfig(name, track, rules, clock, segmentation, agent_options=dict(agent_options or {}), robot=robot)
     built = config.build_agent()  # an agent that cannot be built fails here, before any episode
     if out is not None:
         results.load(Path(out), config.header(built.provenance()))  # another run's file fails here

@@ -16,7 +16,6 @@ from pcrgn.bench.results import stage_at, stage_times
 from pcrgn.geometry.frame import Frame
 from pcrgn.runner.recording import Capture, record_episode
 from pcrgn.runner.run import EvalConfig
-from pcrgn.sim.world import World
 from pcrgn.viz.frames import captioned, frame_picture, save_frame_strip
 from pcrgn.viz.grasps import save_grasp_view
 from pcrgn.viz.topdown import save_episode_map
@@ -34,12 +33,15 @@ def run_demo(
     track: str = "easy",
     clock: str = "sim",
     agent_options: Mapping[str, object] | None = None,
+    robot: str = "free-hand",
 ) -> dict:
     """Run the episode and write the pictures into `out`; returns the episode's result.
-    `agent_options` set fields of PCRGN's config (`PcrgnConfig`); ValueError for a bad one."""
-    config = EvalConfig("pcrgn", track, clock=clock, segmentation=True, agent_options=dict(agent_options or {}))
+    `agent_options` set fields of PCRGN's config (`PcrgnConfig`); ValueError for a bad one.
+    `robot`: free-hand | moma (`EvalConfig.robot`)."""
+    options = dict(agent_options or {})
+    config = EvalConfig("pcrgn", track, clock=clock, segmentation=True, agent_options=options, robot=robot)
     out.mkdir(parents=True, exist_ok=True)
-    world = World()
+    world = config.build_world()
     result, recording = record_episode(config, scene_seed, episode_seed, world)
     save_episode_map(out / "map.png", world.house, world.cost_map(), result, f"pcrgn: {result['instruction']}")
     for name in ("head", "hand"):

@@ -145,7 +145,7 @@ def test_broken_clients_fail_their_episode_and_the_server_goes_on(world: World, 
     assert "disconnected in START_NAV" in failures[4]
     assert "arrival declared" in failures[5] and replies["arrival"].split("][")[-1].startswith("TASK_FAILED]")
     assert replies["instruction"].startswith("Go to the ")
-    assert replies["arm"].endswith("FAILURE") and "joint-level arm commands are not served" in replies["arm"]
+    assert replies["arm"].endswith("FAILURE") and "SET_ARM_JOINT_VALUE needs --pose with 7 numbers" in replies["arm"]
     assert "[UNKNOWN_COMMAND]" in replies["unknown"]
     assert "[REFUSED_PICKLE] refused global posix.system" in replies["pickle"] and not marker.exists()
     assert replies["map"]["map"]["data"].dtype == np.int8 and "global_map" in replies["map"]

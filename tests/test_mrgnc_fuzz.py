@@ -23,15 +23,29 @@ import numpy as np
 import pytest
 
 from pcrgn.agents import make_agent
+from pcrgn.geometry.camera import Intrinsics
 from pcrgn.mrgnc.client import drive
-from pcrgn.mrgnc.commands import DISCONNECT, REFUSED
+from pcrgn.mrgnc.commands import DISCONNECT, GRASP_TOLERANCE_FLAG, REFUSED
 from pcrgn.mrgnc.loopback import differences, loopback
 from pcrgn.mrgnc.session import HANDLERS
 from pcrgn.mrgnc.wire import HEADER, write_frame
 from pcrgn.runner.run import EvalConfig, run_episode
-from pcrgn.sim.world import World
+from pcrgn.sim.world import World, WorldConfig
 
-FLAGS = ("--rgb", "--depth", "--seg", "--pc", "--head", "--hand", "--laser", "--map", "--global", "--local", "--pickle")
+FLAGS = (
+    "--rgb",
+    "--depth",
+    "--seg",
+    "--pc",
+    "--head",
+    "--hand",
+    "--laser",
+    "--map",
+    "--global",
+    "--local",
+    "--pickle",
+    GRASP_TOLERANCE_FLAG,
+)
 VALUE_FLAGS = ("--trans", "--rot", "--yaw", "--pose", "--matrix", "--goal", "--frame", "--tolerance_rot")
 TAG = re.compile(rb"\]\[([A-Za-z_]+)\] ")
 """The tag of a text reply, `[peer][TAG] message`."""
@@ -212,7 +226,8 @@ def _fuzz(connections: int, messages: int, seed: int, timeout: float, world: Wor
     seconds = time.perf_counter() - started
     fuzzed, good = episodes[:-1], episodes[-1]
     unexpected = [e["error"] for e in fuzzed if (e["error"] or "").split(":")[0] not in EXPECTED_FAILURES]
-    same = not differences(run_episode(EvalConfig("baseline", "easy", clock="sim"), *pairs[-1], world), good)
+    config = EvalConfig("baseline", "easy", clock="sim", robot=world.config.robot_kind)
+    same = not differences(run_episode(config, *pairs[-1], world), good)
     reasons = collections.Counter(_reason(e["failure"]) for e in fuzzed)
     return {
         "connections": connections,
@@ -265,6 +280,16 @@ def _reason(failure: str | None) -> str:
     ],
 )
 def test_a_fuzz_run_finds_nothing(world: World, connections: int, messages: int, seed: int, timeout: float) -> None:
-    figures = run_fuzz(connections, messages, seed, timeout, world)
+    _finds_nothing(run_fuzz(connections, messages, seed, timeout, world), connections)
+
+
+def test_a_fuzz_run_on_the_arm_finds_nothing() -> None:
+    """The arm's commands (joints, lift, hand pose) fuzzed where they are served, on MOMA's arm."""
+    camera = Intrinsics.default(64, 48)
+    moma = World(WorldConfig(head_camera=camera, hand_camera=camera, robot_kind="moma"))
+    _finds_nothing(run_fuzz(4, 40, 2, 0.3, moma), 4)
+
+
+def _finds_nothing(figures: dict, connections: int) -> None:
     assert figures["episodes recorded"] == connections and figures["unexpected server errors"] == []
     assert figures["canary files"] == 0 and figures["served afterwards: baseline scores as in process"]

@@ -31,6 +31,7 @@ from pcrgn.geometry.grasp_quality import (
 )
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.geometry.transforms import make_pose
+from pcrgn.sim.arm.ik import MOVEIT_TOLERANCE
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.planner import UnreachableGoal, path_distances, path_length, plan_path
 from pcrgn.sim.replies import Move, PlacementError
@@ -179,6 +180,39 @@ class Episode:
     def stow_hand(self) -> float:
         return self.world.stow_hand()
 
+    # ----- the arm's requests (MRGNC's [MOVEIT] arm commands) ----------------------------------
+    @_request
+    def arm_joints(self) -> np.ndarray:
+        return self._arm("arm_joints").arm_joints()
+
+    @_request
+    def set_arm_joints(self, q: np.ndarray) -> float:
+        return self._arm("set_arm_joints").set_arm_joints(q)
+
+    @_request
+    def set_lift(self, height: float) -> float:
+        """The lift alone to `height` (m), the six joints held where they are."""
+        world = self._arm("set_lift")
+        q = world.arm_joints()
+        q[0] = _finite_number(height, "lift height")
+        return world.set_arm_joints(q)
+
+    @_request
+    def eef_pose(self) -> np.ndarray:
+        return self.world.hand_pose()
+
+    @_request
+    def set_eef_pose(self, pose: np.ndarray) -> float:
+        """The hand to `pose` within MoveIt's tolerances, as the challenge's SET_EEF_POSE (the free hand
+        reaches it exactly, as with move_hand)."""
+        return self.world.move_hand(pose, tolerance=MOVEIT_TOLERANCE)
+
+    def _arm(self, request: str) -> World:
+        """The world, when its robot has joints; ValueError naming `request` with the free hand."""
+        if self.world.config.robot_kind == "free-hand":
+            raise ValueError(f"{request}: the free hand has no joints (run with --robot moma)")
+        return self.world
+
     # ----- the scored requests ----------------------------------------------------------------
     @_request
     def declare_arrival(self) -> bool:
@@ -282,6 +316,17 @@ class Episode:
         """The target's current 4x4 pose (privileged: the rules and the oracle only)."""
         position, rotation = self.world.scene.object_pose(self.target_index)
         return make_pose(rotation, position)
+
+
+def _finite_number(value: object, what: str) -> float:
+    """`value` as a float; ValueError naming `what` unless it is one finite number."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a number, got {value!r}") from None
+    if not np.isfinite(number):
+        raise ValueError(f"{what} must be finite, got {number}")
+    return number
 
 
 def _records(terms: GraspScores) -> list[dict]:

@@ -111,6 +111,21 @@ class EpisodeClient:
     def stow_hand(self) -> float:
         return self._episode.stow_hand()
 
+    def arm_joints(self) -> np.ndarray:
+        return self._episode.arm_joints()
+
+    def set_arm_joints(self, q: np.ndarray) -> float:
+        return self._episode.set_arm_joints(q)
+
+    def set_lift(self, height: float) -> float:
+        return self._episode.set_lift(height)
+
+    def eef_pose(self) -> np.ndarray:
+        return self._episode.eef_pose()
+
+    def set_eef_pose(self, pose: np.ndarray) -> float:
+        return self._episode.set_eef_pose(pose)
+
     def declare_arrival(self) -> bool:
         return self._episode.declare_arrival()
 

@@ -7,8 +7,9 @@ MuJoCo, so an agent that only talks to a server needs no simulator.
 
 A refused request raises and changes nothing: `ReachError` (a hand pose out of the arm's reach),
 `UnreachableGoal` (no path), `SegmentationRefused`, `PlacementError` or `ValueError` (bad input);
-any request after the episode's end raises `EpisodeOver`. A privileged agent (the oracle) also
-gets `PrivilegedView`, and its results say so.
+any request after the episode's end raises `EpisodeOver`. The arm's joint requests (`arm_joints`,
+`set_arm_joints`, `set_lift`) raise ValueError with the free hand, which has no joints. A privileged
+agent (the oracle) also gets `PrivilegedView`, and its results say so.
 """
 
 from __future__ import annotations
@@ -105,6 +106,23 @@ class Client(Protocol):
 
     def stow_hand(self) -> float:
         """Bring the hand back to its rest pose; the seconds it took."""
+
+    def arm_joints(self) -> np.ndarray:
+        """The arm's (7,) joint vector: the lift height (m), then joints 1-6 (rad) (GET_ARM_JOINT_VALUE)."""
+
+    def set_arm_joints(self, q: np.ndarray) -> float:
+        """Move the arm to joint vector `q` (as `arm_joints` gives it) along a collision-free plan; the
+        seconds it took (SET_ARM_JOINT_VALUE)."""
+
+    def set_lift(self, height: float) -> float:
+        """Move the lift alone to `height` (m, within its travel); the seconds it took (SET_ARMBASE_JOINT_VALUE)."""
+
+    def eef_pose(self) -> np.ndarray:
+        """The hand's 4x4 world pose now (GET_EEF_POSE)."""
+
+    def set_eef_pose(self, pose: np.ndarray) -> float:
+        """Move the hand to a 4x4 world pose within MoveIt's tolerances (0.01 m, 0.5 rad), as the
+        challenge's SET_EEF_POSE; the seconds it took. `move_hand` holds the grasp tolerance."""
 
     def declare_arrival(self) -> bool:
         """Say the robot is at the target: True when within the search radius."""

@@ -1,7 +1,7 @@
 """Results files: written as each episode finishes, resumable, with an aggregate.
 
-A results file is JSON: the run's configuration (agent, track, rules, clock, segmentation, the
-agent's modules and options), what the agent reports of its weights (`agent_provenance`), the
+A results file is JSON: the run's configuration (agent, robot, track, rules, clock, segmentation,
+the agent's modules and options), what the agent reports of its weights (`agent_provenance`), the
 rules version, the session's `provenance`, the episodes (each with its seeds and every score
 term), and `aggregate` over the totals (`mean`, `std`, `ci95`, `n`) and the mean of each term.
 It is rewritten atomically after every episode, so an interrupted run loses nothing and resumes
@@ -13,7 +13,7 @@ library versions (MuJoCo, torch, Ray, Python) are recorded to be compared, not e
 run can be finished on another machine. What changes the scores is checked: the rules version,
 the agent's options and its weights. Files from before these fields were recorded (they hold
 `weights` at the top level, or nothing of the kind) still load, validate and report, but are
-not resumed.
+not resumed. A file without `robot` was run with the free hand and resumes as such (`OLDER_FILES`).
 
 `results.schema.json` (next to this module) is the JSON Schema of the file: every field with
 its unit and meaning. `validate` checks a file against it before it is resumed or reported.
@@ -32,6 +32,9 @@ import jsonschema
 TERMS = ("search", "grasp", "place", "spl", "t_search", "compute_s")
 UNCHECKED = ("provenance",)
 """Header keys that describe the session rather than the run: a resume does not compare them."""
+OLDER_FILES = {"robot": "free-hand"}
+"""Header keys that files from before them lack, read as the value those runs had (every run before
+`robot` was recorded used the free hand), so that they still resume."""
 SCHEMA_PATH = Path(__file__).with_name("results.schema.json")
 
 
@@ -105,7 +108,7 @@ def load(path: Path, header: dict) -> list[dict]:
     except ValueError as error:
         raise ValueError(f"{error}; move it away or pick another --out") from None
     checked = {key: value for key, value in header.items() if key not in UNCHECKED}
-    stored = {key: data.get(key) for key in checked}
+    stored = {key: data.get(key, OLDER_FILES.get(key)) for key in checked}
     if stored != checked:
         differs = ", ".join(f"{k} {stored[k]!r} (this run: {v!r})" for k, v in checked.items() if stored[k] != v)
         raise ValueError(f"{path} holds a different run ({differs}); pick another --out to keep it")

@@ -1,5 +1,5 @@
-"""Parsers of the options several commands share: choices, seeds, splits, episode pairs, camera sizes
-and agent options."""
+"""Parsers of the options several commands share: choices, the robot, seeds, splits, episode pairs,
+camera sizes and agent options."""
 
 from __future__ import annotations
 
@@ -35,6 +35,25 @@ def checked(check: Callable[[str], str]) -> Callable[[str | None], str | None]:
             raise typer.BadParameter(str(error)) from None
 
     return callback
+
+
+ROBOT_HELP = (
+    "free-hand (the floating hand; the default while the MOMA arm is being built) | moma (MOMA's lift and "
+    "Kinova arm, moved through IK and planned motions)."
+)
+
+
+def check_robot(value: str) -> str:
+    """The `--robot` callback: one of the simulator's robot kinds (imported here, so that only the
+    commands that run the simulator load it)."""
+    from pcrgn.sim.scene import ROBOT_KINDS
+
+    return one_of(ROBOT_KINDS)(value)
+
+
+def robot_option() -> typer.models.OptionInfo:
+    """The `--robot` option of the commands that build a World."""
+    return typer.Option("free-hand", callback=check_robot, help=ROBOT_HELP)
 
 
 def parse_seeds(text: str, option: str = "--seeds") -> list[int]:

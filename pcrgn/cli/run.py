@@ -9,7 +9,7 @@ import typer
 
 from pcrgn.bench.rules import CLOCKS, RULES, TRACKS
 from pcrgn.cli.errors import bad, writable_file, writable_folder
-from pcrgn.cli.options import AGENT_OPTION_HELP, agent_options, checked, episode_pairs, one_of
+from pcrgn.cli.options import AGENT_OPTION_HELP, agent_options, checked, episode_pairs, one_of, robot_option
 from pcrgn.cli.words import counted
 from pcrgn.grasp.registry import check_detector
 from pcrgn.perception.registry import check_segmenter
@@ -25,6 +25,7 @@ def demo(
     out: Path = typer.Option(Path("out/demo"), help="Folder for the pictures and the animation."),
     clock: str = typer.Option("sim", callback=one_of(CLOCKS), help="sim (reproducible) | realtime."),
     agent_option: list[str] = typer.Option(None, "--agent-option", help=AGENT_OPTION_HELP),
+    robot: str = robot_option(),
 ) -> None:
     """Run one full PCRGN episode (easy track) and write what it saw and did."""
     from pcrgn.demo import run_demo
@@ -32,7 +33,7 @@ def demo(
     options = agent_options("pcrgn", agent_option)
     writable_folder(out)
     try:
-        result = run_demo(out, seed, episode_seed, clock=clock, agent_options=options)
+        result = run_demo(out, seed, episode_seed, clock=clock, agent_options=options, robot=robot)
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
     typer.echo(result["instruction"])
@@ -73,6 +74,7 @@ def eval_command(
         "(pcrgn, default analytic+learned; baseline, default its top-down grasps).",
     ),
     agent_option: list[str] = typer.Option(None, "--agent-option", help=AGENT_OPTION_HELP),
+    robot: str = robot_option(),
     workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
     out: Path = typer.Option(Path("out/results.json"), help="Results JSON (resumed when it exists)."),
@@ -87,7 +89,7 @@ def eval_command(
     pairs = episode_pairs(split, seeds, episodes)
     options = agent_options(agent, agent_option)
     try:
-        config = EvalConfig(agent, track, rules, clock, segmentation, segmenter, detector, options)
+        config = EvalConfig(agent, track, rules, clock, segmentation, segmenter, detector, options, robot)
         header = config.header(_check_agent(config).provenance())
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
@@ -186,6 +188,7 @@ def serve_command(
     segmentation: bool = typer.Option(
         None, "--segmentation/--no-segmentation", help="Allow ground-truth segmentation (default: the track's)."
     ),
+    robot: str = robot_option(),
     host: str = typer.Option("127.0.0.1", help="Address to listen on (the default accepts this machine only)."),
     port: int = typer.Option(8080, min=0, max=65535, help="TCP port (0: any free port)."),
     timeout: float = typer.Option(120.0, min=1.0, help="Seconds a client may stay silent before its episode fails."),
@@ -198,7 +201,7 @@ def serve_command(
 
     pairs = episode_pairs(split, seeds, episodes)
     writable_file(out)
-    config = EvalConfig(AGENT_NAME, track, rules, clock, segmentation)  # its choices are checked as options
+    config = EvalConfig(AGENT_NAME, track, rules, clock, segmentation, robot=robot)  # choices checked as options
     left = _say_what_out_holds(out, served_header(config), pairs)
     if not left:
         return

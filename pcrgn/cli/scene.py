@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from pcrgn.cli.errors import writable_file, writable_folder
-from pcrgn.cli.options import parse_seeds
+from pcrgn.cli.options import parse_seeds, robot_option
 
 app = typer.Typer(help="Build and inspect houses.", no_args_is_help=True)
 
@@ -19,13 +19,14 @@ def scene_show(
     out: Path = typer.Option(Path("out/scene"), help="Folder for the pictures."),
     width: int = typer.Option(640, min=16, max=4096, help="Camera image width (px)."),
     height: int = typer.Option(480, min=16, max=4096, help="Camera image height (px)."),
+    robot: str = robot_option(),
 ) -> None:
     """Write a top-down map and the head and hand camera views from the start pose."""
     from pcrgn.viz.scene import show_scene
 
     writable_folder(out)
     try:
-        paths = show_scene(seed, episode_seed, out, width, height)
+        paths = show_scene(seed, episode_seed, out, width, height, robot)
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
     for path in paths:

@@ -23,7 +23,7 @@ from pcrgn.bench.tasks import Task
 from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.grasps import GraspSet
 from pcrgn.mrgnc import payloads
-from pcrgn.mrgnc.commands import DISCONNECT, PICKLE_FLAG
+from pcrgn.mrgnc.commands import DISCONNECT, GRASP_TOLERANCE_FLAG, PICKLE_FLAG
 from pcrgn.mrgnc.safe_pickle import loads
 from pcrgn.mrgnc.wire import MAX_REPLY, WireError, read_frame, write_frame, write_pickle
 from pcrgn.sim.costmap import CostMap
@@ -34,8 +34,15 @@ from pcrgn.sim.robot import ReachError, RobotConfig, check_camera
 ERRORS: dict[str, type[Exception]] = {
     error.__name__: error
     for error in (ReachError, UnreachableGoal, SegmentationRefused, PlacementError, EpisodeOver, ValueError)
-} | {"PermissionError": PermissionError}
-"""Error replies raised as the exception the in-process call raises."""
+} | {
+    "PermissionError": PermissionError,
+    "BadCommand": ValueError,
+    "MotionRefused": ReachError,
+    "UnreachablePose": ReachError,
+}
+"""Error replies raised as the exception the in-process call raises: the arm's refusals as their base
+ReachError (their own classes live with the simulator), a request the server could not parse (a
+non-finite number) as the ValueError bad input raises in process."""
 
 
 def _text(values: object) -> str:
@@ -153,10 +160,25 @@ class RemoteClient:
         return self._request(f"[MOVEIT]SET_PANTILT_JOINT_VALUE --pose {_text([pan, tilt])}")["seconds"]
 
     def move_hand(self, pose: np.ndarray) -> float:
-        return self._request(f"[MOVEIT]SET_EEF_POSE --matrix {_text(pose)}")["seconds"]
+        return self._request(f"[MOVEIT]SET_EEF_POSE --matrix {_text(pose)} {GRASP_TOLERANCE_FLAG}")["seconds"]
 
     def stow_hand(self) -> float:
         return self._request("[MOVEIT]STOW_EEF")["seconds"]
+
+    def arm_joints(self) -> np.ndarray:
+        return self._request("[MOVEIT]GET_ARM_JOINT_VALUE")["joints"]
+
+    def set_arm_joints(self, q: np.ndarray) -> float:
+        return self._request(f"[MOVEIT]SET_ARM_JOINT_VALUE --pose {_text(q)}")["seconds"]
+
+    def set_lift(self, height: float) -> float:
+        return self._request(f"[MOVEIT]SET_ARMBASE_JOINT_VALUE --pose {_text([height])}")["seconds"]
+
+    def eef_pose(self) -> np.ndarray:
+        return self._request("[MOVEIT]GET_EEF_POSE")["matrix"]
+
+    def set_eef_pose(self, pose: np.ndarray) -> float:
+        return self._request(f"[MOVEIT]SET_EEF_POSE --matrix {_text(pose)}")["seconds"]
 
     def declare_arrival(self) -> bool:
         return self._request("REQUEST_TO_CHECK_NAV_RESULT")["ok"]

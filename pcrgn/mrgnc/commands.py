@@ -18,13 +18,13 @@ DISCONNECT = "!DISCONNECT"
 PICKLE_FLAG = "--pickle"
 """Appended to any request: the reply is a framed pickled dict (PCRGN's extension)."""
 
+GRASP_TOLERANCE_FLAG = "--grasp-tolerance"
+"""Given to SET_EEF_POSE: the hand must reach within the grasp tolerance (2 mm, 0.02 rad) instead of
+MoveIt's (PCRGN's extension: `Client.move_hand` over the socket)."""
+
 REFUSED = {
-    "SET_ARM_JOINT_VALUE": "joint-level arm commands are not served: set the hand pose with [MOVEIT]SET_EEF_POSE",
-    "GET_ARM_JOINT_VALUE": "joint-level arm commands are not served: this arm is commanded by hand pose",
     "SET_GRIPPER_JOINT_VALUE": "the gripper is not commanded directly: it closes when grasps are checked",
     "GET_GRIPPER_JOINT_VALUE": "the gripper is not commanded directly: it closes when grasps are checked",
-    "SET_ARMBASE_JOINT_VALUE": "this robot has no arm-base lift joint",
-    "GET_EEF_POSE": "the hand pose is not reported: it is where [MOVEIT]SET_EEF_POSE put it",
     "LOOKUP_TRANSFORM": "TF is not served: every sensor reply carries its camera's pose in the map frame",
     "TRANSFORM_POSE": "TF is not served: every sensor reply carries its camera's pose in the map frame",
     "START_KEYBOARD_CONTROL": "keyboard control is not served",

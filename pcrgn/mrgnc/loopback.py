@@ -12,9 +12,9 @@ from pcrgn.mrgnc.server import AGENT_NAME, DEFAULT_TIMEOUT, listen, serve
 from pcrgn.runner.run import EvalConfig
 from pcrgn.sim.world import World
 
-UNCOMPARED = ("compute_s", "wall_s", "segmenter")
-"""Record fields a served episode may differ in: the run's timings, and the agent's segmenter name,
-which the server cannot see."""
+UNCOMPARED = ("compute_s", "wall_s", "arm_ik_s", "arm_planning_s", "segmenter")
+"""Record fields a served episode may differ in: the run's wall timings (the arm's IK and planning
+among them), and the agent's segmenter name, which the server cannot see."""
 
 
 def loopback(
@@ -25,8 +25,9 @@ def loopback(
     timeout: float = DEFAULT_TIMEOUT,
     out: Path | None = None,
 ) -> list[dict]:
-    """Serve `pairs` (sim clock) in this thread, which renders, while `clients(port)` runs in
-    another; the served records in episode order. An exception in `clients` is raised here."""
+    """Serve `pairs` (sim clock, the robot of `world`) in this thread, which renders, while
+    `clients(port)` runs in another; the served records in episode order. An exception in `clients`
+    is raised here."""
     errors: list[Exception] = []
 
     def run() -> None:
@@ -39,7 +40,7 @@ def loopback(
         port = listener.getsockname()[1]
         thread = threading.Thread(target=run)
         thread.start()
-        config = EvalConfig(AGENT_NAME, track, clock="sim")
+        config = EvalConfig(AGENT_NAME, track, clock="sim", robot=world.config.robot_kind)
         result = serve(listener, config, pairs, out or Path(folder) / "served.json", timeout, world)
         thread.join()
     if errors:

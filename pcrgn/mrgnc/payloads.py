@@ -17,7 +17,7 @@ from pcrgn.bench.tasks import Task
 from pcrgn.geometry.camera import Intrinsics, backproject
 from pcrgn.geometry.frame import Frame
 from pcrgn.geometry.grasps import GRASP_ROW, GraspSet
-from pcrgn.geometry.transforms import is_rotation, make_pose, matrix_from_quat
+from pcrgn.geometry.transforms import is_rotation, make_pose, matrix_from_quat, quat_from_matrix
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.replies import Move
 from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, RobotConfig
@@ -50,6 +50,12 @@ def pose_from7(values: tuple[float, ...]) -> np.ndarray:
     if norm < 1e-9:
         raise ValueError("--pose holds a zero quaternion")
     return make_pose(matrix_from_quat(quat / norm), np.array([x, y, z]))
+
+
+def pose7_from_matrix(pose: np.ndarray) -> np.ndarray:
+    """[x, y, z, qx, qy, qz, qw] of a 4x4 pose: `pose_from7`'s inverse, the challenge's pose order."""
+    qw, qx, qy, qz = quat_from_matrix(pose[:3, :3])
+    return np.array([*pose[:3, 3], qx, qy, qz, qw])
 
 
 def pose_from16(values: tuple[float, ...]) -> np.ndarray:

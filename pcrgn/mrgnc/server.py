@@ -92,7 +92,7 @@ def serve(
     returns the final results, as `runner.evaluate.evaluate` does."""
     header = served_header(config)
     episodes = results.load(out, header)
-    world = world or World()
+    world = world or config.build_world()
     for scene_seed, episode_seed in results.pending(episodes, pairs):
         connection, peer = listener.accept()
         with connection:

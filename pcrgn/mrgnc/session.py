@@ -17,8 +17,17 @@ import numpy as np
 from pcrgn.bench.episode import FAILED, FINISHED
 from pcrgn.bench.protocol import Client, EpisodeOver
 from pcrgn.mrgnc import payloads
-from pcrgn.mrgnc.commands import DISCONNECT, PICKLE_FLAG, REFUSED, BadCommand, Command, parse
+from pcrgn.mrgnc.commands import (
+    DISCONNECT,
+    GRASP_TOLERANCE_FLAG,
+    PICKLE_FLAG,
+    REFUSED,
+    BadCommand,
+    Command,
+    parse,
+)
 from pcrgn.mrgnc.safe_pickle import RefusedPickle, loads
+from pcrgn.sim.arm.kinematics import ARM_JOINTS
 from pcrgn.sim.robot import CAMERAS
 
 GRASP_COUNT = re.compile(rf"(\d{{1,6}})( {PICKLE_FLAG})?")
@@ -33,13 +42,13 @@ DATA_COMMANDS = frozenset(
         "REQUEST_PLAN_PATH",
         "GET_ROBOT_POSE",
         "GET_PANTILT_JOINT_VALUE",
+        "GET_ARM_JOINT_VALUE",
+        "GET_EEF_POSE",
     }
 )
 """Served commands the challenge answered with a pickle (errors too)."""
 PICKLED_REPLIES = DATA_COMMANDS | {
-    "GET_ARM_JOINT_VALUE",
     "GET_GRIPPER_JOINT_VALUE",
-    "GET_EEF_POSE",
     "LOOKUP_TRANSFORM",
     "TRANSFORM_POSE",
     "REQUEST_LASER",
@@ -67,7 +76,11 @@ HANDLERS = {
     ("[MOVEIT]", "GET_PANTILT_JOINT_VALUE"): "_head",
     ("[MOVEIT]", "SET_PANTILT_JOINT_VALUE"): "_look",
     ("[MOVEIT]", "SET_EEF_POSE"): "_move_hand",
+    ("[MOVEIT]", "GET_EEF_POSE"): "_hand_pose",
     ("[MOVEIT]", "STOW_EEF"): "_stow_hand",
+    ("[MOVEIT]", "GET_ARM_JOINT_VALUE"): "_arm_joints",
+    ("[MOVEIT]", "SET_ARM_JOINT_VALUE"): "_set_arm_joints",
+    ("[MOVEIT]", "SET_ARMBASE_JOINT_VALUE"): "_set_lift",
 }
 """The commands served: (prefix, name) -> the Session method that answers it."""
 
@@ -261,10 +274,31 @@ class Session:
             pose = payloads.pose_from16(command.numbers("--matrix", 16))
         else:
             pose = payloads.pose_from7(command.numbers("--pose", 7))
-        return _success(command, self.client.move_hand(pose))
+        move = self.client.move_hand if GRASP_TOLERANCE_FLAG in command.flags else self.client.set_eef_pose
+        return _success(command, move(pose))
 
     def _stow_hand(self, command: Command) -> Reply:
         return _success(command, self.client.stow_hand())
+
+    def _hand_pose(self, command: Command) -> Reply:
+        matrix = self.client.eef_pose()
+        pose = payloads.pose7_from_matrix(matrix)
+        return Reply("EEF_POSE", data={"pose": pose, "matrix": matrix}, plain=pose)
+
+    def _arm_joints(self, command: Command) -> Reply:
+        joints = self.client.arm_joints()
+        return Reply("ARM_JOINTS", data={"joints": joints}, plain=joints)
+
+    def _set_arm_joints(self, command: Command) -> Reply:
+        values = command.lists.get("--pose", ())
+        if len(values) == len(ARM_JOINTS) - 1:  # the challenge's six arm joints: the lift stays where it is
+            values = (self.client.arm_joints()[0], *values)
+        else:
+            values = command.numbers("--pose", len(ARM_JOINTS))
+        return _success(command, self.client.set_arm_joints(np.array(values)))
+
+    def _set_lift(self, command: Command) -> Reply:
+        return _success(command, self.client.set_lift(command.number("--pose")))
 
 
 def _success(command: Command, seconds: float) -> Reply:

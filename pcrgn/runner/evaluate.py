@@ -1,6 +1,6 @@
 """`pcrgn eval`: many episodes, in parallel on Ray (local by default, a cluster by address).
 
-Each Ray worker keeps its World between tasks, so a house is built once per worker. Results
+Each Ray worker keeps its World (one per robot) between tasks, so a house is built once per worker. Results
 are saved after each episode; a rerun with the same --out skips what is already done, unless
 it starts afresh.
 """
@@ -9,22 +9,24 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pcrgn.bench import results
 from pcrgn.parallel import in_process, job_progress, run_jobs
 from pcrgn.runner.run import EvalConfig, run_episode
 
-_WORLD = None
+if TYPE_CHECKING:
+    from pcrgn.sim.world import World
+
+_WORLDS: dict[str, World] = {}
+"""This process's Worlds by robot, built lazily and reused across calls."""
 
 
 def _episode_in_worker(config: EvalConfig, scene_seed: int, episode_seed: int) -> dict:
-    """Run an episode on this process's World (built lazily, reused across calls)."""
-    global _WORLD
-    from pcrgn.sim.world import World
-
-    if _WORLD is None:
-        _WORLD = World()
-    return run_episode(config, scene_seed, episode_seed, _WORLD)
+    """Run an episode on this process's World of the run's robot."""
+    if config.robot not in _WORLDS:
+        _WORLDS[config.robot] = config.build_world()
+    return run_episode(config, scene_seed, episode_seed, _WORLDS[config.robot])
 
 
 def evaluate(

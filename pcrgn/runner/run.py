@@ -30,7 +30,8 @@ from pcrgn.grasp.registry import check_detector
 from pcrgn.perception.registry import check_segmenter
 from pcrgn.runner.provenance import run_provenance
 from pcrgn.sim.house.generate import validate_seed
-from pcrgn.sim.world import World
+from pcrgn.sim.scene import ROBOT_KINDS
+from pcrgn.sim.world import World, WorldConfig
 
 
 @dataclass(frozen=True)
@@ -54,8 +55,11 @@ class EvalConfig:
     agent_options: dict[str, object] = field(default_factory=dict)
     """Fields of the agent's config to set (`--agent-option name=value`), as text or values; kept
     as the results file records them (`agents.recorded_options`)."""
+    robot: str = "free-hand"
+    """free-hand (the floating hand) | moma (MOMA's lift and Kinova arm): the World's robot_kind."""
 
     def __post_init__(self) -> None:
+        check_choice(self.robot, ROBOT_KINDS, "robot")
         check_choice(self.track, TRACKS, "track")
         check_choice(self.rules, RULES, "rules")
         check_choice(self.clock, CLOCKS, "clock")
@@ -68,6 +72,10 @@ class EvalConfig:
     @property
     def segmentation_allowed(self) -> bool:
         return SEGMENTATION_BY_TRACK[self.track] if self.segmentation is None else self.segmentation
+
+    def build_world(self) -> World:
+        """A World with this run's robot (default cameras)."""
+        return World(WorldConfig(robot_kind=self.robot))
 
     def build_agent(self) -> Agent:
         """A fresh agent of this run: its name, modules and options."""
@@ -83,6 +91,7 @@ class EvalConfig:
             agent_provenance = self.build_agent().provenance()
         return {
             "agent": self.agent,
+            "robot": self.robot,
             "track": self.track,
             "rules": self.rules,
             "clock": self.clock,
@@ -107,10 +116,12 @@ def run_episode(
     """Run one episode and return its result record (JSON-able).
 
     `agent` overrides the registered one (the demo inspects it afterwards); `observer` sees
-    every frame the agent receives.
+    every frame the agent receives. A given `world` must carry the run's robot (ValueError).
     """
     scene_seed, episode_seed = validate_seed(scene_seed, "scene_seed"), validate_seed(episode_seed, "episode_seed")
-    world = world or World()
+    world = world or config.build_world()
+    if world.config.robot_kind != config.robot:
+        raise ValueError(f"the world carries the {world.config.robot_kind} robot, the run the {config.robot}")
     agent = agent or config.build_agent()
     task, target = make_task(world.load(scene_seed), episode_seed)
     rules = Rules(config.rules)
@@ -167,6 +178,19 @@ def run_episode(
         "compute_s": log.compute_seconds,
         "wall_s": time.perf_counter() - started,
         "requests": log.requests,
+        "max_penetration_m": world.max_penetration_m,
+        **arm_times(world),
         "trajectory": [[round(x, 3), round(y, 3)] for x, y in log.trajectory],
         "trajectory_t": [round(t, 2) for t in log.trajectory_times],
+    }
+
+
+def arm_times(world: World) -> dict[str, float | None]:
+    """Wall seconds the episode's arm motions spent in IK and in planning (None without an arm)."""
+    if world.config.robot_kind == "free-hand":
+        return {"arm_ik_s": None, "arm_planning_s": None}
+    motions = world.arm_motions
+    return {
+        "arm_ik_s": float(sum(m.ik_seconds for m in motions)),
+        "arm_planning_s": float(sum(m.planning_seconds for m in motions)),
     }

@@ -10,11 +10,14 @@ from pcrgn.viz.frames import save_frame_strip
 from pcrgn.viz.topdown import save_map
 
 
-def show_scene(seed: int, episode_seed: int, out: Path, width: int = 640, height: int = 480) -> list[Path]:
-    """Build house `seed`, start episode `episode_seed` and write the map and camera views."""
+def show_scene(
+    seed: int, episode_seed: int, out: Path, width: int = 640, height: int = 480, robot: str = "free-hand"
+) -> list[Path]:
+    """Build house `seed` with `robot` (WorldConfig.robot_kind), start episode `episode_seed` and write
+    the map and camera views."""
     out.mkdir(parents=True, exist_ok=True)
     camera = Intrinsics.default(width, height)
-    world = World(WorldConfig(head_camera=camera, hand_camera=camera))
+    world = World(WorldConfig(head_camera=camera, hand_camera=camera, robot_kind=robot))
     world.reset(seed, episode_seed, allow_segmentation=True)
     house = world.house
     paths = [
