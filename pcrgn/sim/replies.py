@@ -1,5 +1,6 @@
 """What the simulator's requests return and refuse with, apart from MuJoCo: the base motion carried
-out (`Move`) and the refusals of placement and segmentation. Agents and the socket client import
+out (`Move`), where an object was put down (`Placement`), and the refusals of placement and
+segmentation. Agents and the socket client import
 them without the simulator; the arm's and the planner's refusals live beside their checks
 (`robot.ReachError`, `planner.UnreachableGoal`)."""
 
@@ -17,6 +18,16 @@ class Move:
     path: np.ndarray
     """(K, 2) waypoints from the old to the new position."""
     length: float
+    seconds: float
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where an object was put down."""
+
+    object_index: int
+    furniture_index: int
+    position: tuple[float, float, float]
     seconds: float
 
 
