@@ -24,13 +24,18 @@ import numpy as np
 from pcrgn.sim.arm.collision import CollisionChecker
 from pcrgn.sim.arm.ik import GRASP_TOLERANCE, ArmIK, IKResult, IKSettings
 from pcrgn.sim.arm.kinematics import ArmConfig
-from pcrgn.sim.arm.planning import MotionPlan, PlannerSettings, max_penetration_along, plan_motion
+from pcrgn.sim.arm.planning import (
+    MotionPlan,
+    PlannerSettings,
+    max_penetration_along,
+    motion_resolution,
+    plan_motion,
+    segment_free,
+)
 from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, ReachError
 
 PENETRATION_STEP = 0.02
 """Seconds between the trajectory samples at which an executed motion's deepest contact is measured."""
-APPROACH_BUDGET = 0.05
-"""Seconds the planner may spend on a grasp's approach; only its straight segment counts anyway."""
 FINGERS = ("robot_finger_left", "robot_finger_right")
 
 
@@ -164,8 +169,8 @@ class SceneArm:
         return self.checker().max_penetration(q)
 
     def approach_free(self, q_pregrasp: np.ndarray, q_grasp: np.ndarray, target_object: int | None) -> bool:
-        """Whether the straight joint-space approach from the pre-grasp to the grasp is collision-free
-        (the planner's first test; a detour it would plan instead is no approach along the axis)."""
+        """Whether the straight joint-space approach from the pre-grasp to the grasp is collision-free,
+        checked at the planner's resolution (a detour is no approach along the axis, so nothing is
+        planned). Both ends are IK solutions, already collision-free."""
         checker = self.solver(target_object)[0]
-        plan = plan_motion(checker, self.config, q_pregrasp, q_grasp, PlannerSettings(budget=APPROACH_BUDGET))
-        return not plan.planned
+        return segment_free(checker, q_pregrasp, q_grasp, motion_resolution(checker, self.planner.resolution))

@@ -92,11 +92,7 @@ class ArmRequests:
                 raise ReachError(f"{name} pose: {result.reason}")
             q = result.q
             solutions.append(q)
-        try:
-            free = arm.approach_free(*solutions, target_object)
-        except ReachError as refusal:
-            raise ReachError(f"approach: {refusal}") from None
-        if not free:
+        if not arm.approach_free(*solutions, target_object):
             raise ReachError("approach: the straight approach collides")
         return solutions[0], solutions[1], seconds
 
