@@ -77,12 +77,12 @@ def evaluate(
     pairs = [(scene, episode) for scene in scene_seeds(seeds, split) for episode in range(episodes)]
     name = agent_name(agent, workers, address)
     config = EvalConfig(name, track, rules, clock, segmentation, agent_options=dict(agent_options or {}), robot=robot)
-    built = config.build_agent()  # an agent that cannot be built fails here, before any episode
+    header = config.header()  # builds the agent: one that cannot be built fails here, before any episode
     if out is not None:
-        results.load(Path(out), config.header(built.provenance()))  # another run's file fails here
-        return _as_json(evaluate_pairs(config, pairs, Path(out), workers, address))
+        results.load(Path(out), header)  # another run's file fails here
+        return _as_json(evaluate_pairs(config, pairs, Path(out), workers, address, header=header))
     with tempfile.TemporaryDirectory(prefix="pcrgn-evaluate-") as folder:
-        return _as_json(evaluate_pairs(config, pairs, Path(folder) / "results.json", workers, address))
+        return _as_json(evaluate_pairs(config, pairs, Path(folder) / "results.json", workers, address, header=header))
 
 
 def _as_json(result: dict) -> dict:

@@ -96,7 +96,7 @@ def eval_command(
     writable_file(out)  # after the agent's checks, so that a run refused for its agent leaves no folder
     _say_what_out_holds(out, header, pairs, fresh)
     try:
-        result = evaluate(config, pairs, out, workers, address, fresh=fresh)
+        result = evaluate(config, pairs, out, workers, address, fresh=fresh, header=header)
     except KeyboardInterrupt:
         raise _interrupted(out, header, "without --fresh " if fresh else "") from None
     _print_tables(result, f"{agent} on {track} ({out})")

@@ -37,10 +37,12 @@ def evaluate(
     address: str | None = None,
     on_episode: Callable[[dict], None] | None = None,
     fresh: bool = False,
+    header: dict | None = None,
 ) -> dict:
     """Run the (scene seed, episode seed) pairs not yet in `out` (with `fresh`, every pair: `out` is
-    replaced by an empty run first); returns the final results."""
-    header = config.header()
+    replaced by an empty run first); returns the final results. `header`: the run's, where the
+    caller has made it (`config.header`, which builds the agent for its provenance), else made here."""
+    header = header or config.header()
     if fresh:
         results.save(out, header, [])
     episodes = results.load(out, header)
