@@ -10,6 +10,7 @@ import pytest
 
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.sim.arm.ik import rotation_angle
+from pcrgn.sim.arm.planning import MotionRefused
 from pcrgn.sim.planner import UnreachableGoal
 from pcrgn.sim.robot import ReachError, base_pose
 from pcrgn.sim.world import World, WorldConfig
@@ -200,3 +201,57 @@ def test_free_hand_world_has_no_arm_api_and_is_unchanged() -> None:
         world.arm_joints()
     with pytest.raises(ValueError, match="robot_kind"):
         WorldConfig(robot_kind="floating")
+
+
+def test_a_motion_records_when_it_began_and_a_refusal_where_the_base_stood(at_table: tuple[World, float]) -> None:
+    world, height = at_table
+    before = world.clock.now
+    world.move_hand(_in_base(world, 0.55, height + 0.15))
+    assert world.arm_motions[-1].started == before  # its start, not its end
+    with pytest.raises(ReachError):
+        world.move_hand(_in_base(world, 2.0, height))  # 2 m ahead: out of reach
+    x, y, yaw = world.base
+    refusal = world.refused_motions[-1]
+    where = {"what": "move_hand", "t": world.clock.now, "x": x, "y": y, "yaw": yaw}
+    assert refusal == where | {"reason": refusal["reason"]}
+    assert refusal["reason"].startswith("out of reach") and len(world.refused_motions) == 1  # recorded once
+
+
+def test_stow_retraces_the_way_it_came_when_the_planner_finds_none(at_table, monkeypatch) -> None:
+    world, height = at_table
+    world.move_hand(_in_base(world, 0.55, height + 0.15))
+    trail = [q.copy() for q in world._trail]
+    assert np.array_equal(trail[0], world._arm.config.rest) and np.array_equal(trail[-1], world.arm_joints())
+
+    def no_plan(start, goal, settings=None):
+        raise MotionRefused("no plan within budget", "refused for the test")
+
+    monkeypatch.setattr(world._arm, "plan", no_plan)
+    seconds = world.stow_hand()  # back along the trail, checked again
+    assert np.array_equal(world.arm_joints(), world._arm.config.rest) and seconds > 0
+    assert world.arm_motions[-1].what == "stow_hand" and world.arm_motions[-1].max_penetration_m == 0.0
+    assert len(world._trail) == 1
+    with pytest.raises(MotionRefused, match="refused for the test"):  # away from rest the refusal stands
+        world.move_hand(_in_base(world, 0.55, height + 0.15))
+
+
+FOLDED_ARM_CONTACT = (2.275, 0.925, -np.pi / 2)
+"""A free cell of house 0 where the folded arm, facing -y, would be 22.6 mm inside a table (its
+shoulder sticks out past the cost map's 0.3 m robot radius)."""
+
+
+def test_the_base_stops_short_where_the_folded_arm_would_meet_furniture(moma: World) -> None:
+    moma.reset(0, 0)
+    goal = np.array(FOLDED_ARM_CONTACT)
+    here = moma.base
+    moma._base = goal.copy()  # the contact the goal itself would have
+    moma._sync()
+    assert moma._arm.resting_penetration(moma._arm.config.rest) > 0.02
+    moma._base = np.array(here)
+    moma._sync()
+    moma.move_to(*FOLDED_ARM_CONTACT)
+    stopped = np.array(moma.base)
+    heading = np.array([np.cos(goal[2]), np.sin(goal[2])])
+    short = float(np.dot(goal[:2] - stopped[:2], heading))
+    assert moma.max_penetration_m == 0.0 and stopped[2] == pytest.approx(goal[2])
+    assert 0.0 < short <= 0.08 + 1e-9 and np.allclose(stopped[:2] + short * heading, goal[:2])

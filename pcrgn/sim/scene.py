@@ -36,7 +36,7 @@ FLOOR_COLOURS = {
 }
 WALL_RGBA = [0.93, 0.92, 0.88, 1.0]
 ROBOT_KINDS = ("free-hand", "moma")
-"""The robots a scene can carry: today's floating hand, or MOMA's lift and Kinova arm."""
+"""The robots a scene can carry: the floating hand, or MOMA's lift and Kinova arm."""
 
 
 @dataclass

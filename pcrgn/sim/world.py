@@ -49,6 +49,7 @@ from pcrgn.sim.planner import UnreachableGoal, path_length, plan_path, reachable
 from pcrgn.sim.replies import Move, Placement, PlacementError, SegmentationRefused
 from pcrgn.sim.robot import (
     GRIPPER_MAX_WIDTH,
+    ReachError,
     RobotConfig,
     base_pose,
     check_camera,
@@ -121,11 +122,14 @@ class World(ArmRequests):
             self._hand.open_to(GRIPPER_MAX_WIDTH)
         else:
             self._arm_q = self._arm.config.rest.copy()
+            self._trail = [self._arm_q.copy()]
+            """The joints the arm passed through since it last rested (`ArmRequests._plan_to_rest`)."""
             self._arm.open_fingers()
         self.arm_motions: list[ArmMotion] = []
         """The arm motions executed this episode (MOMA only), in order."""
-        self.refused_motions: list[str] = []
-        """Retreats refused this episode after a grasp or placement, with the reason (MOMA only)."""
+        self.refused_motions: list[dict] = []
+        """The arm motions refused this episode (MOMA only): what asked, the clock, where the base
+        stood and the reason (`ArmRequests._refused`)."""
         self.max_penetration_m = 0.0
         """The deepest contact of the arm with anything during this episode's motions, and where the
         base stopped (m; MOMA only)."""
@@ -259,6 +263,8 @@ class World(ArmRequests):
         costmap = self.cost_map()
         if not costmap.in_bounds(goal[:2]):
             raise UnreachableGoal(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is outside the map")
+        if self._arm is not None:
+            goal = self._short_of_contact(goal, costmap)
         path = plan_path(costmap, self._base[:2], goal[:2])
         seconds = self._drive_time(path, float(goal[2]))
         if self._arm is not None and not np.array_equal(self._arm_q, self._arm.config.rest):
@@ -310,8 +316,9 @@ class World(ArmRequests):
         hand reaches the pose exactly."""
         pose = rigid_pose("hand pose", pose)
         if self._arm is not None:
-            goal = self._arm.goal(invert_pose(self._base_matrix()) @ pose, self._arm_q, tolerance=tolerance)
-            return self._move_arm(goal.q, "move_hand", goal.seconds)
+            with self._refusals_noted("move_hand"):
+                goal = self._arm.goal(invert_pose(self._base_matrix()) @ pose, self._arm_q, tolerance=tolerance)
+                return self._move_arm(goal.q, "move_hand", goal.seconds)
         check_reach(self._base_matrix(), pose, self.config.robot)
         seconds = self._hand_time(pose)
         self._hand_pose = pose
@@ -349,7 +356,8 @@ class World(ArmRequests):
         grasp.validate(GRIPPER_MAX_WIDTH)
         target = grasp.hand_poses()[0]
         if self._arm is not None:
-            return self._arm_grasp(target, float(grasp.widths[0]))
+            with self._refusals_noted("execute_grasp"):
+                return self._arm_grasp(target, float(grasp.widths[0]))
         check_grasp_reach(self._base_matrix(), target, self.config.robot)
         reach_seconds = self._hand_time(target)
         outcome = execute_grasp(self._hand, target, float(grasp.widths[0]))
@@ -360,6 +368,36 @@ class World(ArmRequests):
             release(self._hand)
         self.clock.advance(reach_seconds + outcome.seconds + self.config.times.grasp_close, "grasp")
         return outcome
+
+    def grasp_refusals(self, hand_poses: np.ndarray) -> list[str]:
+        """Why the robot cannot take each grasp (its (N, 4, 4) world hand poses) from where it stands,
+        "" where it can; nothing moves. The free hand: its reach envelope at the pre-grasp, grasp and
+        lift (`check_grasp_reach`). The MOMA arm: `grasp_feasible`, the object the grasp closes on
+        (`_object_at`) not counted as an obstacle, as when the grasp is executed."""
+        reasons = []
+        for pose in np.asarray(hand_poses, dtype=float).reshape(-1, 4, 4):
+            pose = rigid_pose("grasp hand pose", pose)
+            if self._arm is not None:
+                reasons.append(self.grasp_feasible(pose, self._object_at(pose[:3, 3]))[1])
+                continue
+            try:
+                check_grasp_reach(self._base_matrix(), pose, self.config.robot)
+                reasons.append("")
+            except ReachError as refusal:
+                reasons.append(str(refusal))
+        return reasons
+
+    def grasp_refusals_from(self, stand: tuple[float, float, float], hand_poses: np.ndarray) -> list[str]:
+        """`grasp_refusals` as if the base stood at `stand` (x, y, yaw): the base is put there for
+        the check and back after, so nothing changes (the oracle's choice of where to stand)."""
+        here = self._base.copy()
+        self._base = finite_array("stand", stand)
+        self._sync()
+        try:
+            return self.grasp_refusals(hand_poses)
+        finally:
+            self._base = here
+            self._sync()
 
     def _take_hold(self, index: int) -> None:
         """Object `index` is held: it rides in the hand as it sits now, and motion checks carry it."""
@@ -381,7 +419,8 @@ class World(ArmRequests):
             if self.held is None:
                 raise PlacementError("nothing is held: grasp an object first or name the object to place")
             if self._arm is not None:
-                return self._arm_place(room)
+                with self._refusals_noted("place"):
+                    return self._arm_place(room)
             index = self.held
         else:
             if not 0 <= object_index < len(self.house.objects):

@@ -29,6 +29,7 @@ from pcrgn.sim.arm.planning import (
     PlannerSettings,
     max_penetration_along,
     motion_resolution,
+    plan_along,
     plan_motion,
     segment_free,
 )
@@ -52,6 +53,8 @@ class ArmMotion:
     """One executed arm motion: what asked for it, its solve and plan times and what it swept."""
 
     what: str
+    started: float
+    """The episode's clock when it began (s)."""
     ik_seconds: float
     """Wall time of the IK solve (0 for a joint-space goal)."""
     planning_seconds: float
@@ -159,6 +162,10 @@ class SceneArm:
     def plan(self, start: np.ndarray, goal: np.ndarray, settings: PlannerSettings | None = None) -> MotionPlan:
         """A collision-free timed motion start -> goal (with the carried object), or MotionRefused with the reason."""
         return plan_motion(self.checker(), self.config, start, goal, settings or self.planner)
+
+    def retrace(self, waypoints: np.ndarray) -> MotionPlan:
+        """The timed motion back along joint `waypoints` (`planning.plan_along`, with the carried object)."""
+        return plan_along(self.checker(), self.config, waypoints, self.planner)
 
     def penetration(self, plan: MotionPlan) -> float:
         """The deepest contact (m) of the arm along `plan`'s trajectory, sampled every PENETRATION_STEP s."""

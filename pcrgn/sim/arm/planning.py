@@ -16,6 +16,7 @@ which depends on the machine).
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass
 from typing import Literal
@@ -36,6 +37,7 @@ REFUSALS = (
     "start in collision",
     "goal in collision",
     "no plan within budget",
+    "retraced path collides",
 )
 """Why a motion is refused, in the order they are tested."""
 Simplify = Literal["shortcut", "max", "bspline", "none"]
@@ -180,6 +182,24 @@ def plan_motion(
                 waypoints, trajectory = _faster_of(waypoints, trajectory, shortcut, config)
             return MotionPlan(waypoints, trajectory, True, planned_length, _since(began))
     raise MotionRefused("no plan within budget", f"RRT-Connect found no path in {settings.budget:g} s")
+
+
+def plan_along(
+    checker: CollisionChecker, config: ArmConfig, waypoints: np.ndarray, settings: PlannerSettings | None = None
+) -> MotionPlan:
+    """The timed motion through joint `waypoints` ((K, 7), a path known to have been free, such as the
+    one that brought the arm where it is, reversed), each segment checked again and the path shortened
+    where a straight segment is free (`farthest_in_sight`); MotionRefused when a segment collides now."""
+    settings = settings or PlannerSettings()
+    began = time.perf_counter()
+    waypoints = np.asarray(waypoints, dtype=float)
+    step = motion_resolution(checker, settings.resolution)
+    for k, (start, goal) in enumerate(itertools.pairwise(waypoints)):
+        if checker.in_collision(goal) or not segment_free(checker, start, goal, step):
+            raise MotionRefused("retraced path collides", f"at its segment {k + 1} of {len(waypoints) - 1}")
+    shortcut = farthest_in_sight(checker, waypoints, step)
+    waypoints, trajectory = _faster_of(waypoints, time_path(waypoints, config), shortcut, config)
+    return MotionPlan(waypoints, trajectory, True, path_length(waypoints), _since(began))
 
 
 def _faster_of(

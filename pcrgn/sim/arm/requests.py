@@ -8,13 +8,24 @@ the held object, `_sync`, `_base_matrix`, `_free_table_spot`) and are called onl
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 import mujoco
 import numpy as np
 
 from pcrgn.geometry.transforms import invert_pose, make_pose, rotation_z
 from pcrgn.sim.arm.motion import ArmMotion, SceneArm
-from pcrgn.sim.arm.planning import MotionPlan, check_joint_vector, motion_resolution, plan_motion, segment_free
+from pcrgn.sim.arm.planning import (
+    MotionPlan,
+    MotionRefused,
+    check_joint_vector,
+    motion_resolution,
+    plan_motion,
+    segment_free,
+)
 from pcrgn.sim.arm.servo import ServoTracker
+from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.inputs import rigid_pose
 from pcrgn.sim.manipulation import (
     HOLD_SECONDS,
@@ -33,6 +44,9 @@ PLACE_CLEARANCE = 0.005
 """The lowered object's bottom stays this far above the table when the fingers open (m)."""
 PLACE_SETTLE_SECONDS = 0.3
 """The fingers open and the object settles this long before the hand withdraws (s)."""
+STOP_SHORT = (0.0, 0.02, 0.04, 0.06, 0.08)
+"""How far (m) the base may stop short of a drive's goal, along its heading, to keep the folded arm
+off the furniture in front."""
 PLACE_YAWS = tuple(np.deg2rad(d) for d in (0, 45, -45, 90, -90, 135, -135, 180))
 """Turns of a held object about the vertical that a placement tries, in order, until the arm reaches."""
 
@@ -103,18 +117,77 @@ class ArmRequests:
         return self._arm
 
     def _move_arm(self, goal: np.ndarray, what: str, ik_seconds: float = 0.0) -> float:
-        """Plan from the current joints to `goal` (MotionRefused before anything moves), execute
-        the trajectory (kinematically: `arm/motion.py`) and charge its duration to the clock."""
-        return self._execute_plan(self._arm.plan(self._arm_q, goal), what, ik_seconds)
+        """Plan from the current joints to `goal` (to rest: `_plan_to_rest`; MotionRefused before
+        anything moves), execute the trajectory (kinematically: `arm/motion.py`) and charge its
+        duration to the clock."""
+        with self._refusals_noted(what):
+            rest = np.array_equal(goal, self._arm.config.rest)
+            plan = self._plan_to_rest() if rest else self._arm.plan(self._arm_q, goal)
+        return self._execute_plan(plan, what, ik_seconds)
+
+    def _plan_to_rest(self) -> MotionPlan:
+        """A plan from the current joints to rest; where the planner finds none within its budget,
+        the path the arm came by since it last rested (`_trail`), retraced and checked again (the
+        held object or a moved one may block it now); else the planner's refusal."""
+        arm = self._arm
+        try:
+            return arm.plan(self._arm_q, arm.config.rest)
+        except MotionRefused:
+            if len(self._trail) < 2:
+                raise
+            return arm.retrace(np.array([self._arm_q, *reversed(self._trail)]))
+
+    def _extend_trail(self, *joints: np.ndarray) -> None:
+        """The arm went through `joints` (from where it was): the path back to rest grows; at rest it restarts."""
+        for q in joints:
+            at_rest = np.array_equal(q, self._arm.config.rest)
+            self._trail = [np.array(q, dtype=float)] if at_rest else [*self._trail, np.array(q, dtype=float)]
+
+    def _short_of_contact(self, goal: np.ndarray, costmap: CostMap) -> np.ndarray:
+        """The drive's goal (x, y, yaw), moved back along its heading by the first of STOP_SHORT that
+        leaves the folded arm clear of the house (its shoulder sticks out past the cost map's robot
+        radius) on a free cell; the goal itself when none does."""
+        here = self._base.copy()
+        try:
+            for back in STOP_SHORT:
+                stop = goal - back * np.array([np.cos(goal[2]), np.sin(goal[2]), 0.0])
+                if back and not costmap.is_free(stop[:2]):
+                    continue
+                self._base = stop
+                self._sync()
+                if self._arm.resting_penetration(self._arm.config.rest) == 0.0:
+                    return stop
+            return goal
+        finally:
+            self._base = here
+            self._sync()
+
+    @contextlib.contextmanager
+    def _refusals_noted(self, what: str) -> Iterator[None]:
+        """Record in `refused_motions` a ReachError raised inside (what asked, when, where the base
+        stood, why), then let it go on; the innermost record of one refusal is kept."""
+        try:
+            yield
+        except ReachError as refusal:
+            if not getattr(refusal, "noted", False):
+                x, y, yaw = (float(v) for v in self._base)
+                self.refused_motions.append(
+                    {"what": what, "t": self.clock.now, "x": x, "y": y, "yaw": yaw, "reason": str(refusal)}
+                )
+                refusal.noted = True
+            raise
 
     def _execute_plan(self, plan: MotionPlan, what: str, ik_seconds: float = 0.0) -> float:
         """Put the arm at `plan`'s goal (kinematically), charge its duration and record the motion."""
         arm, goal = self._arm, plan.waypoints[-1]
         penetration = arm.penetration(plan)
+        self._extend_trail(*plan.waypoints[1:])
         self._arm_q = np.array(goal, dtype=float)
         self._sync()
+        self.arm_motions.append(
+            ArmMotion(what, self.clock.now, ik_seconds, plan.seconds, plan.duration, plan.planned, penetration)
+        )
         self.clock.advance(plan.duration, what)
-        self.arm_motions.append(ArmMotion(what, ik_seconds, plan.seconds, plan.duration, plan.planned, penetration))
         self.max_penetration_m = max(self.max_penetration_m, penetration)
         return plan.duration
 
@@ -148,12 +221,14 @@ class ArmRequests:
         rise = tracker.track(lift_plan.trajectory)
         seconds = approach + closing + rise + tracker.hold(HOLD_SECONDS)
         outcome = lift_outcome(self.scene, finger_touches(self.scene, arm.finger_geoms), heights, seconds)
+        now, deepest = self.clock.now, tracker.max_penetration_m
         self.arm_motions += [
-            ArmMotion("grasp:approach", 0.0, 0.0, approach, False, tracker.max_penetration_m),
-            ArmMotion("grasp:lift", 0.0, lift_plan.seconds, rise, lift_plan.planned, tracker.max_penetration_m),
+            ArmMotion("grasp:approach", now, 0.0, 0.0, approach, False, deepest),
+            ArmMotion("grasp:lift", now + approach + closing, 0.0, lift_plan.seconds, rise, lift_plan.planned, deepest),
         ]
         self.max_penetration_m = max(self.max_penetration_m, tracker.max_penetration_m)
         self._arm_q = tracker.joints()
+        self._extend_trail(q_grasp, *lift_plan.waypoints[1:], self._arm_q)
         if outcome.lifted:
             self._take_hold(outcome.object_index)
         else:
@@ -166,10 +241,8 @@ class ArmRequests:
     def _retreat(self) -> None:
         """Stow the arm after a grasp or placement; where no plan is found it stays where it is (the
         refusal is recorded in `refused_motions`), and a later drive stows it or refuses."""
-        try:
+        with contextlib.suppress(ReachError):  # `_move_arm` has recorded the refusal
             self.stow_hand()
-        except ReachError as refusal:
-            self.refused_motions.append(f"stow_hand: {refusal}")
 
     def _object_at(self, point: np.ndarray) -> int | None:
         """The object whose centre is nearest `point` (a grasp's centre), if `point` lies within its
@@ -195,9 +268,12 @@ class ArmRequests:
         scene.data.ctrl[arm.finger_actuators] = GRIPPER_MAX_WIDTH / 2
         seconds += tracker.hold(PLACE_SETTLE_SECONDS)
         seconds += tracker.move(q_down, q_withdrawn)
-        self.arm_motions.append(ArmMotion("place:lower", 0.0, 0.0, seconds, False, tracker.max_penetration_m))
+        self.arm_motions.append(
+            ArmMotion("place:lower", self.clock.now, 0.0, 0.0, seconds, False, tracker.max_penetration_m)
+        )
         self.max_penetration_m = max(self.max_penetration_m, tracker.max_penetration_m)
         self._arm_q = tracker.joints()
+        self._extend_trail(q_down, q_withdrawn, self._arm_q)
         self._sync()
         self.clock.advance(seconds, "place")
         self._retreat()
