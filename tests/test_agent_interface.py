@@ -45,7 +45,7 @@ def mismatches(protocol: type, cls: type) -> list[str]:
 
 
 def test_both_clients_implement_every_request_of_the_protocol():
-    assert len(_members(Client)) == 27
+    assert len(_members(Client)) == 29
     assert mismatches(Client, EpisodeClient) == []
     assert mismatches(Client, RemoteClient) == []
 

@@ -650,7 +650,9 @@ def stub_episode(model_points: tuple[np.ndarray, np.ndarray]) -> Episode:
     """An Episode in START_GSP without a world: just what submit_grasps reads (target at the origin)."""
     episode = Episode.__new__(Episode)
     episode.world = SimpleNamespace(
-        clock=SimpleNamespace(now=0.0), scene=SimpleNamespace(object_pose=lambda index: (np.zeros(3), np.eye(3)))
+        clock=SimpleNamespace(now=0.0),
+        scene=SimpleNamespace(object_pose=lambda index: (np.zeros(3), np.eye(3))),
+        config=SimpleNamespace(robot_kind="free-hand"),
     )
     episode.rules, episode.clock, episode.target_index = Rules(), "sim", 0
     episode.log = EpisodeLog(state=START_GSP, stage=START_GSP)

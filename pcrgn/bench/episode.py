@@ -46,6 +46,8 @@ START_NAV, START_GSP, START_NAV_GOAL, FINISHED, FAILED = (
     "FAILED",
 )
 GRASP_FRAMES = ("world", "head", "hand")
+MAX_CHECKED_GRASPS = 50
+"""The most grasps one `grasp_refusals` request checks."""
 
 
 def _request(method: Callable) -> Callable:
@@ -207,6 +209,16 @@ class Episode:
         reaches it exactly, as with move_hand)."""
         return self.world.move_hand(pose, tolerance=MOVEIT_TOLERANCE)
 
+    @_request
+    def grasp_refusals(self, grasps: GraspSet | np.ndarray, frame: str = "world") -> list[str]:
+        """Why the robot cannot take each grasp from where it stands ("" where it can), as MoveIt's
+        IK and planning scene would tell it; nothing moves, and no robot time passes. At most
+        `MAX_CHECKED_GRASPS` grasps a request."""
+        grasps = self._to_world(grasps, frame)
+        if len(grasps) > MAX_CHECKED_GRASPS:
+            raise ValueError(f"at most {MAX_CHECKED_GRASPS} grasps a check, got {len(grasps)}")
+        return self.world.grasp_refusals(grasps.hand_poses())
+
     def _arm(self, request: str) -> World:
         """The world, when its robot has joints; ValueError naming `request` with the free hand."""
         if self.world.config.robot_kind == "free-hand":
@@ -241,11 +253,13 @@ class Episode:
         model = ObjectModelPoints.posed(*self._target_model, rotation, position)
         score, terms = mean_grasp_score(grasps, model, self.rules.max_grasps)
         self.log.grasp_terms = _records(terms)
+        if self.world.config.robot_kind != "free-hand" and len(grasps):
+            score = self._arm_counted(grasps, terms)
         if self.rules.physical and score > 0:
             score = self._lift(grasps, score)
         self.log.grasp = score
         if score <= 0:
-            self.fail(self.log.lift_reason if self.log.lift is False else "the grasps scored 0")
+            self.fail(self.log.lift_reason if self.log.lift is False else self._zero_reason())
             return score
         self.log.t_grasp = self.now()
         self._advance(START_NAV_GOAL)
@@ -257,6 +271,22 @@ class Episode:
         if frame == "world":
             return grasps
         return grasps.transformed(self.world.camera_pose(frame))
+
+    def _zero_reason(self) -> str:
+        """Why the grasps scored 0: the arm's first refusal when it could take none of them."""
+        refusals = [record.get("arm_refusal", "") for record in self.log.grasp_terms]
+        if refusals and all(refusals):
+            return f"the arm can take none of the grasps from here (the first: {refusals[0]})"
+        return "the grasps scored 0"
+
+    def _arm_counted(self, grasps: GraspSet, terms: GraspScores) -> float:
+        """With the arm, a submitted grasp counts only where the arm can take it from here
+        (`World.grasp_refusals`); the others score 0 in the mean, their reason in `grasp_terms`."""
+        refusals = self.world.grasp_refusals(grasps[: len(terms.score)].hand_poses())  # those read
+        counted = [0.0 if refusal else float(value) for value, refusal in zip(terms.score, refusals)]
+        for record, refusal in zip(self.log.grasp_terms, refusals):
+            record["arm_refusal"] = refusal
+        return float(np.mean(counted))
 
     def _lift(self, grasps: GraspSet, score: float) -> float:
         """Physical rules: the first grasp must also lift the target for real."""

@@ -37,6 +37,9 @@ class EpisodePrivilegedView:
     def target_model(self) -> ObjectModel:
         return self._episode.world.scene.object_models[self._episode.target_index]
 
+    def grasp_refusals_from(self, stand: tuple[float, float, float], grasps: GraspSet) -> list[str]:
+        return self._episode.world.grasp_refusals_from(stand, grasps.hand_poses())
+
 
 class EpisodeClient:
     """`protocol.Client` bound to one episode."""
@@ -54,6 +57,10 @@ class EpisodeClient:
     @property
     def robot(self) -> RobotConfig:
         return self._episode.world.config.robot
+
+    @property
+    def robot_kind(self) -> str:
+        return self._episode.world.config.robot_kind
 
     @property
     def rules(self) -> Rules:
@@ -125,6 +132,9 @@ class EpisodeClient:
 
     def set_eef_pose(self, pose: np.ndarray) -> float:
         return self._episode.set_eef_pose(pose)
+
+    def grasp_refusals(self, grasps: GraspSet | np.ndarray, frame: str = "world") -> list[str]:
+        return self._episode.grasp_refusals(grasps, frame)
 
     def declare_arrival(self) -> bool:
         return self._episode.declare_arrival()

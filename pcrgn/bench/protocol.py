@@ -45,6 +45,9 @@ class PrivilegedView(Protocol):
     @property
     def target_model(self) -> ObjectModel: ...
 
+    def grasp_refusals_from(self, stand: tuple[float, float, float], grasps: GraspSet) -> list[str]:
+        """`Client.grasp_refusals` (world frame) as if the base stood at `stand` (x, y, yaw)."""
+
 
 class Client(Protocol):
     """The agent's side of the protocol, for one episode."""
@@ -55,6 +58,11 @@ class Client(Protocol):
     @property
     def robot(self) -> RobotConfig:
         """The robot's geometry and arm limits (what an agent knows of its own body)."""
+
+    @property
+    def robot_kind(self) -> str:
+        """The robot: "free-hand" (a floating hand in a reach envelope) or "moma" (MOMA's lift and
+        Kinova arm: a submitted grasp counts only where the arm can take it, `grasp_refusals`)."""
 
     @property
     def rules(self) -> Rules: ...
@@ -123,6 +131,11 @@ class Client(Protocol):
     def set_eef_pose(self, pose: np.ndarray) -> float:
         """Move the hand to a 4x4 world pose within MoveIt's tolerances (0.01 m, 0.5 rad), as the
         challenge's SET_EEF_POSE; the seconds it took. `move_hand` holds the grasp tolerance."""
+
+    def grasp_refusals(self, grasps: GraspSet | np.ndarray, frame: str = "world") -> list[str]:
+        """Why the robot cannot take each grasp (at most 50, in the "world", "head" or "hand" frame)
+        from where it stands, "" where it can: the arm's IK at the pre-grasp and grasp and a free
+        approach (the free hand: its reach envelope). Nothing moves; no robot time passes."""
 
     def declare_arrival(self) -> bool:
         """Say the robot is at the target: True when within the search radius."""

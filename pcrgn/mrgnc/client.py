@@ -104,6 +104,7 @@ class RemoteClient:
     task: Task
     rules: Rules
     robot: RobotConfig
+    robot_kind: str
     segmentation_allowed: bool
 
     def __init__(self, connection: Connection):
@@ -112,6 +113,7 @@ class RemoteClient:
         self.task = payloads.task_from_info(info)
         self.rules = payloads.rules_from_info(info)
         self.robot = payloads.robot_from_info(info)
+        self.robot_kind = info["robot_kind"]
         self.segmentation_allowed = info["segmentation"]
         self._rooms: dict[str, tuple[float, float, float, float]] = info["rooms"]
 
@@ -179,6 +181,10 @@ class RemoteClient:
 
     def set_eef_pose(self, pose: np.ndarray) -> float:
         return self._request(f"[MOVEIT]SET_EEF_POSE --matrix {_text(pose)}")["seconds"]
+
+    def grasp_refusals(self, grasps: GraspSet | np.ndarray, frame: str = "world") -> list[str]:
+        self._connection.send_grasps(grasps.array if isinstance(grasps, GraspSet) else GraspSet(grasps).array)
+        return self._request(f"[MOVEIT]CHECK_GRASPS --frame {frame}")["refusals"]
 
     def declare_arrival(self) -> bool:
         return self._request("REQUEST_TO_CHECK_NAV_RESULT")["ok"]

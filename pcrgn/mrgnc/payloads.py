@@ -142,6 +142,7 @@ def episode_info(client: Client, track: str, clock: str) -> dict:
         "clock": clock,
         "rules": dataclasses.asdict(client.rules),
         "robot": dataclasses.asdict(client.robot),
+        "robot_kind": client.robot_kind,
         "rooms": client.rooms(),
         "segmentation": client.segmentation_allowed,
     }

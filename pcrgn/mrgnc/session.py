@@ -44,6 +44,7 @@ DATA_COMMANDS = frozenset(
         "GET_PANTILT_JOINT_VALUE",
         "GET_ARM_JOINT_VALUE",
         "GET_EEF_POSE",
+        "CHECK_GRASPS",
     }
 )
 """Served commands the challenge answered with a pickle (errors too)."""
@@ -81,6 +82,7 @@ HANDLERS = {
     ("[MOVEIT]", "GET_ARM_JOINT_VALUE"): "_arm_joints",
     ("[MOVEIT]", "SET_ARM_JOINT_VALUE"): "_set_arm_joints",
     ("[MOVEIT]", "SET_ARMBASE_JOINT_VALUE"): "_set_lift",
+    ("[MOVEIT]", "CHECK_GRASPS"): "_grasp_refusals",
 }
 """The commands served: (prefix, name) -> the Session method that answers it."""
 
@@ -209,6 +211,14 @@ class Session:
         category = self.client.task.target_category
         message = f"Successfully grasped the {category}, grasp result {score!r}"
         return self._outcome(score > 0, "GSP_SUCCESS", message, score=score)
+
+    def _grasp_refusals(self, command: Command) -> Reply:
+        """PCRGN's extension: which uploaded grasps the robot can take from here (MoveIt's IK and
+        planning-scene check); the upload is consumed, as by REQUEST_TO_CHECK_GSP_RESULT."""
+        rows = np.concatenate(self.grasps) if self.grasps else np.zeros((0, 17))
+        self.grasps, self.expected = [], 0
+        refusals = self.client.grasp_refusals(rows, command.words.get("--frame", "world"))
+        return Reply("GRASP_CHECK", data={"refusals": refusals})
 
     def _place(self, command: Command) -> Reply:
         ok = self.client.request_place()
