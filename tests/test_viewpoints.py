@@ -58,7 +58,9 @@ def test_the_views_are_hand_views_in_order_turned_by_the_offset():
 
 
 class _ArmOutOfReach:
-    """A client whose arm refuses every hand pose, noting each one asked for."""
+    """A client whose free hand refuses every hand pose, noting each one asked for."""
+
+    robot_kind = "free-hand"
 
     def __init__(self) -> None:
         self.asked: list[np.ndarray] = []

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pcrgn.agents.base import Agent
+from pcrgn.agents.reach import takeable
 from pcrgn.agents.shipped_weights import grasp_detector_weights
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.grasps import GraspSet
@@ -32,6 +33,10 @@ FURNITURE_PANS = (-0.7, 0.0, 0.7)
 TILT = 0.45
 APPROACH_DISTANCE = 1.0
 """How close (2-D) the baseline drives to furniture and to the target (m)."""
+ARRIVAL_DISTANCE = 1.2
+"""How close (3-D, from the floor) to the target it stands to declare arrival (m)."""
+ARM_REACH = 0.8
+"""With MOMA's arm, also this close (2-D), for the arm to reach the target (m)."""
 SURFACES = ("table", "bar_counter", "cabinet", "shelf", "sofa", "bed")
 """Where it looks for the target, tables first."""
 TOP_GRASPS = 10
@@ -73,7 +78,9 @@ class BaselineAgent(Agent):
             client.declare_arrival()  # nothing recognised: a blind guess at the room pose
             return
         centre = target.mean(axis=0)
-        accept = near_point(self.costmap, centre, 1.2)
+        accept = near_point(self.costmap, centre, ARRIVAL_DISTANCE)
+        if client.robot_kind != "free-hand":  # and within the arm's reach of it
+            accept &= near_point(self.costmap, np.array([*centre[:2], 0.0]), ARM_REACH)
         x, y, _ = client.base_pose()
         goal = closest_pose(self.costmap, (x, y), accept)
         if goal is not None:
@@ -88,6 +95,9 @@ class BaselineAgent(Agent):
             support = float(np.percentile(cloud[:, 2], 1))
             grasps, _ = self.detector.detect(GraspRequest(cloud, scene, support, viewpoint=camera), self.rng)
             grasps = grasps[:TOP_GRASPS]
+        if client.robot_kind != "free-hand":  # only what the arm can take from here counts
+            feasible = takeable(client, grasps, np.arange(len(grasps)), len(grasps))
+            grasps = grasps[feasible] if len(feasible) else grasps
         if client.submit_grasps(grasps) <= 0:
             return
         client.stow_hand()
@@ -171,8 +181,9 @@ class BaselineAgent(Agent):
         closing = np.cross(approach, [0.0, 0.0, 1.0])
         closing /= np.linalg.norm(closing)
         pose = make_pose(np.stack([approach, closing, np.cross(approach, closing)], axis=1), eye)
+        move = self.client.move_hand if self.client.robot_kind == "free-hand" else self.client.set_eef_pose
         try:
-            self.client.move_hand(pose)
+            move(pose)  # with the arm, within MoveIt's tolerances: a view needs no grasp's precision
         except ReachError:
             return nothing, nothing, None
         frame = self.client.sensors("hand", segmentation=True)

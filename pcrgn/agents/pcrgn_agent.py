@@ -24,10 +24,12 @@ from scipy.spatial import cKDTree
 
 from pcrgn.agents.base import Agent
 from pcrgn.agents.pcrgn_config import DEFAULT_CONFIG, PcrgnConfig
+from pcrgn.agents.reach import takeable
 from pcrgn.agents.shipped_weights import grasp_detector_weights, segmenter_weights
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.frame import Frame
 from pcrgn.grasp.detector import (
+    SUBMITTED,
     GraspDetector,
     GraspRequest,
     choose_submission,
@@ -39,7 +41,7 @@ from pcrgn.grasp.registry import DEFAULT_DETECTOR, shared_detector
 from pcrgn.perception.clouds import masked_cloud, visible_points
 from pcrgn.perception.clustering import dominant_cluster
 from pcrgn.perception.object_map import ObservedObject
-from pcrgn.perception.pipeline import Perception
+from pcrgn.perception.pipeline import ROBOT_BODY_RADIUS, Perception
 from pcrgn.perception.registry import check_segmenter, shared_segmenter
 from pcrgn.perception.segmenter import Detection, Segmenter
 from pcrgn.search.priors import load_priors
@@ -127,7 +129,8 @@ class PcrgnAgent(Agent):
     def run(self, client: Client) -> None:
         self.client = client
         self.segmenter = self._segmenter_for(client)
-        self.perception = Perception(self.segmenter, cluster=self.config.cluster)
+        robot_radius = None if client.robot_kind == "free-hand" else ROBOT_BODY_RADIUS
+        self.perception = Perception(self.segmenter, cluster=self.config.cluster, robot_radius=robot_radius)
         self.costmap = client.cost_map()
         self.rooms = client.rooms()
         target = self.navigate()
@@ -195,11 +198,23 @@ class PcrgnAgent(Agent):
         self.last_grasps = (request, grasps, scores)
         if len(grasps) == 0:
             return self.client.submit_grasps(np.zeros((0, 17)))
+        arm = self.client.robot_kind != "free-hand"
         if self.client.rules.physical:  # the first grasp is executed: reachable and reliable first
             x, y, yaw = self.client.base_pose()
-            reachable = grasps_within_reach(grasps.hand_poses(), base_pose(x, y, yaw), self.client.robot)
+            reachable = (
+                np.ones(len(grasps), dtype=bool)  # the arm's own check follows, best first
+                if arm
+                else grasps_within_reach(grasps.hand_poses(), base_pose(x, y, yaw), self.client.robot)
+            )
             order = physical_order(grasps, scores, observed_surface(request), support, reachable)
+            if arm:
+                feasible = takeable(self.client, grasps, order, 1)
+                order = feasible if len(feasible) else order
             return self.client.submit_grasps(grasps[order[:1]])
+        if arm:  # only what the arm can take from here counts: the best of those
+            feasible = takeable(self.client, grasps, np.arange(len(grasps)), SUBMITTED)
+            if len(feasible):
+                grasps, scores = grasps[feasible], scores[feasible]
         return self.client.submit_grasps(choose_submission(grasps, scores))
 
     def place(self) -> bool:
@@ -303,9 +318,12 @@ class PcrgnAgent(Agent):
         target (for the collision check)."""
         x, y, _ = self.client.base_pose()
         views = HandViews([], [], [], [], [])
+        # a view needs no grasp's precision: the arm takes it within MoveIt's tolerances (the frame
+        # carries the camera's true pose)
+        move = self.client.move_hand if self.client.robot_kind == "free-hand" else self.client.set_eef_pose
         for pose in hand_view_poses(centre, (x, y)):
             try:
-                self.client.move_hand(pose)
+                move(pose)
             except ReachError:
                 continue
             frame, detections = self._observe("hand")
@@ -362,7 +380,7 @@ class PcrgnAgent(Agent):
     def _approach(self, target: ObservedObject) -> bool:
         radius = self.client.rules.search_radius
         pose = None
-        if self.client.rules.physical:  # stand closer, so the arm reaches the grasp
+        if self.client.rules.physical or self.client.robot_kind != "free-hand":  # closer, so the arm reaches
             pose = approach_pose(self.costmap, target.centroid, self._xy(), radius, self.config.physical_margin)
         pose = pose or approach_pose(self.costmap, target.centroid, self._xy(), radius, self.config.arrival_margin)
         if pose is None:

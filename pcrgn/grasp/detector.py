@@ -134,7 +134,11 @@ class CombinedDetector(GraspDetector):
         return grasps[order], scores[order]
 
 
-def choose_submission(grasps: GraspSet, scores: np.ndarray, most: int = 3, within: float = 2.0) -> GraspSet:
+SUBMITTED = 3
+"""The most grasps `choose_submission` submits."""
+
+
+def choose_submission(grasps: GraspSet, scores: np.ndarray, most: int = SUBMITTED, within: float = 2.0) -> GraspSet:
     """The grasps to submit: the score is the mean over what is submitted, so only those whose
     predicted score is within `within` of the best (at most `most`) go in."""
     if len(grasps) == 0:
