@@ -2,7 +2,8 @@
 
 Writes the map with the trajectory, the camera views with their masks, the target cloud with
 the chosen grasps, and an animation of everything the robot saw, each frame captioned with its
-camera, episode time and stage; returns the result.
+camera, episode time and stage; returns the result. With MOMA's arm it also pictures the robot
+in the house at the start, after the grasps and after the placement (`robot.png`).
 """
 
 from __future__ import annotations
@@ -16,8 +17,10 @@ from pcrgn.bench.results import stage_at, stage_times
 from pcrgn.geometry.frame import Frame
 from pcrgn.runner.recording import Capture, record_episode
 from pcrgn.runner.run import EvalConfig
+from pcrgn.sim.robot import DEFAULT_ROBOT
 from pcrgn.viz.frames import captioned, frame_picture, save_frame_strip
 from pcrgn.viz.grasps import save_grasp_view
+from pcrgn.viz.robot import save_house_picture
 from pcrgn.viz.topdown import save_episode_map
 
 DEFAULT_SCENE, DEFAULT_EPISODE = 80, 0
@@ -33,7 +36,7 @@ def run_demo(
     track: str = "easy",
     clock: str = "sim",
     agent_options: Mapping[str, object] | None = None,
-    robot: str = "free-hand",
+    robot: str = DEFAULT_ROBOT,
 ) -> dict:
     """Run the episode and write the pictures into `out`; returns the episode's result.
     `agent_options` set fields of PCRGN's config (`PcrgnConfig`); ValueError for a bad one.
@@ -59,6 +62,8 @@ def run_demo(
             title=f"{result['target']['category']}: best predicted grasps",
         )
     _animation(out / "episode.gif", recording.captures, result)
+    if recording.moments:
+        save_house_picture(out / "robot.png", world, recording.moments)
     return result
 
 

@@ -26,7 +26,15 @@ from pcrgn.sim.sensors import MAX_DEPTH
 from pcrgn.viz.frames import DEPTH_SCALES, NO_READING, captioned, depth_colours, frame_strip
 from pcrgn.viz.grasps import distinct_grasps, grasp_figure, gripper_boxes
 from pcrgn.viz.labels import place_label
-from pcrgn.viz.topdown import PAGE_STYLE, goal_tables, outcome, save_episode_map
+from pcrgn.viz.topdown import (
+    PAGE_STYLE,
+    REFUSAL_COLOUR,
+    episode_figure,
+    goal_tables,
+    outcome,
+    save_episode_map,
+    to_pixels,
+)
 
 BENCHMARK_RESULTS = sorted(Path("benchmarks/results").glob("*.json"))
 
@@ -172,7 +180,7 @@ def test_a_caption_sits_above_the_frame() -> None:
 
 @pytest.fixture(scope="module")
 def record(world) -> dict:
-    return run_episode(EvalConfig("baseline", "easy", clock="sim"), 0, 0, world)
+    return run_episode(EvalConfig("baseline", "easy", clock="sim", robot="free-hand"), 0, 0, world)
 
 
 def test_a_fresh_record_has_path_times_and_matches_the_schema(record) -> None:
@@ -180,7 +188,11 @@ def test_a_fresh_record_has_path_times_and_matches_the_schema(record) -> None:
     assert len(times) == len(record["trajectory"]) and times[0] == 0.0
     assert all(a <= b for a, b in itertools.pairwise(times)) and times[-1] <= record["t_end"]
     assert record["t_search"] <= record["t_grasp"] <= record["t_end"]
-    data = {**EvalConfig("baseline").header(), "episodes": [record], "aggregate": results.aggregate([record])}
+    data = {
+        **EvalConfig("baseline", robot="free-hand").header(),
+        "episodes": [record],
+        "aggregate": results.aggregate([record]),
+    }
     results.validate(data, "r.json")
     times = stage_times(record)
     assert [s for _, s in times] == ["START_NAV", "START_GSP", "START_NAV_GOAL", "FINISHED"]
@@ -205,3 +217,26 @@ def test_an_episode_map_marks_the_task_and_says_why_it_failed(record, tmp_path) 
     assert goal_tables(house(0), record["goal_room"])
     path = save_episode_map(tmp_path / "map.png", house(0), None, failed, "baseline")
     assert Image.open(path).size == (1650, 1200)
+
+
+def _map_near(episode: dict, point: tuple[float, float], radius: int = 5) -> tuple[np.ndarray, list[str]]:
+    """The episode map's RGB pixels within `radius` of world `point`, and its legend's texts."""
+    fig, ax = episode_figure(house(0), None, episode, "baseline")
+    ((column, row),) = to_pixels(fig, ax, np.array([point]))
+    fig.canvas.draw()
+    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    plt.close(fig)
+    c, r = round(column), round(row)
+    return rgb[r - radius : r + radius + 1, c - radius : c + radius + 1], legend
+
+
+def test_an_episode_map_crosses_out_where_an_arm_motion_was_refused(record) -> None:
+    x, y = record["trajectory"][len(record["trajectory"]) // 2]
+    refusal = {"what": "execute_grasp", "t": 12.0, "x": x, "y": y, "yaw": 0.3, "reason": "pre-grasp pose: out of reach"}
+    red = np.array([int(REFUSAL_COLOUR[i : i + 2], 16) for i in (1, 3, 5)])
+    near, legend = _map_near({**record, "arm_refusals": [refusal]}, (x, y))
+    assert (np.abs(near.astype(int) - red).max(axis=2) < 30).sum() > 20  # the cross's red at the base's cell
+    assert "arm motion refused" in legend
+    near, legend = _map_near({**record, "arm_refusals": []}, (x, y))  # the free hand's records
+    assert not (np.abs(near.astype(int) - red).max(axis=2) < 30).any() and "arm motion refused" not in legend

@@ -1,7 +1,8 @@
 """What the report's replay page shows of each episode, as JSON-able data.
 
 Every episode gets its map (one picture per house, shared by its episodes), its path with the
-episode time at each point, its task marks, stages and outcome. A results file holds no camera
+episode time at each point, its task marks, stages and outcome, and with MOMA's arm its arm
+motions (a timeline) and where the base stood when one was refused (crosses on the map). A results file holds no camera
 frames, so the first `replays` episodes of each run are run again, exactly as `pcrgn eval` ran
 them but on the sim clock, to record the frames and the grasps; the sim clock is reproducible,
 so on a sim-clock run the re-run is the recorded episode (the page says whether the scores match).
@@ -115,6 +116,16 @@ def grasp_time(episode: dict) -> float | None:
     return episode["t_end"] if episode.get("stage") == "START_GSP" else None
 
 
+def arm_replay(episode: dict) -> dict:
+    """The arm's motions and refusals of a record, rounded for the page; empty lists for the free
+    hand and for results files from before MOMA's arm."""
+    refusals = [
+        {**r, "t": round(r["t"], 2), "x": round(r["x"], 3), "y": round(r["y"], 3), "yaw": round(r["yaw"], 3)}
+        for r in episode.get("arm_refusals") or []
+    ]
+    return {"arm_motions": list(episode.get("arm_motions") or []), "arm_refusals": refusals}
+
+
 def episode_replay(episode: dict, recorder: Recorder | None = None, note: str = "") -> dict:
     """The page's data for one episode; with a recording, also its frames and grasp picture."""
     spec, _ = scene(episode["scene_seed"])
@@ -132,6 +143,7 @@ def episode_replay(episode: dict, recorder: Recorder | None = None, note: str = 
         "stages": stage_times(episode),
         "t_end": episode["t_end"],
         "grasp": {"t": grasp_time(episode), "text": grasp_text(episode), "src": None},
+        **arm_replay(episode),
         "frames": [],
         "note": note,
     }
@@ -168,14 +180,15 @@ def _replay_config(data: dict) -> EvalConfig:
     """A results file's run on the sim clock, its agent built once to check that this process can
     build it; ValueError (one line) where it cannot."""
     header = {key: data.get(key) for key in ("agent", "track", "rules", "segmentation", "segmenter", "detector")}
-    config = EvalConfig(**header, agent_options=data.get("agent_options") or {}, clock="sim")
+    robot = data.get("robot") or "free-hand"  # results files before MOMA's arm
+    config = EvalConfig(**header, agent_options=data.get("agent_options") or {}, clock="sim", robot=robot)
     config.build_agent()
     return config
 
 
 def run_replays(data: dict, replays: int, world: World | None = None) -> RunReplays:
     """The page's data for every episode of one results file; the first `replays` re-simulated
-    where its agent can be built here."""
+    where its agent can be built here, in `world` where it carries the run's robot."""
     config, not_rebuilt = None, None
     if replays > 0 and data["episodes"]:
         try:
@@ -186,7 +199,8 @@ def run_replays(data: dict, replays: int, world: World | None = None) -> RunRepl
     episodes = []
     for k, episode in enumerate(data["episodes"]):
         if config is not None and k < replays:
-            world = world or World()
+            if world is None or world.config.robot_kind != config.robot:
+                world = config.build_world()
             rerun, recorder = record_episode(config, episode["scene_seed"], episode["episode_seed"], world)
             episodes.append(episode_replay(rerun, recorder, _rerun_note(episode, rerun, data["clock"])))
         else:

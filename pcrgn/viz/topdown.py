@@ -1,7 +1,8 @@
 """A labelled top-down map of a house: cost map, rooms, furniture, objects, robot and path.
 
 An episode's map also marks where the robot started and ended, rings the target, outlines the
-goal room's tables, and says in its title how the episode ended and why. A legend outside the
+goal room's tables, crosses out where the base stood when an arm motion was refused (MOMA's arm),
+and says in its title how the episode ended and why. A legend outside the
 house keys every mark; labels that would overlap are moved or left out (`viz.labels`). A
 `MapStyle` sizes the figure and its text for where the map is looked at.
 """
@@ -40,6 +41,9 @@ FURNITURE_COLOURS = {
 }
 PATH_COLOUR, START_COLOUR, END_COLOUR = "#1f9e40", "#ffffff", "#1f9e40"
 TARGET_COLOUR, GOAL_COLOUR, OBJECT_COLOUR = "#ff00ff", "#0070ff", "#e03030"
+REFUSAL_COLOUR = "#ff1010"
+REFUSAL_STYLE = {"marker": "X", "ms": 13, "mfc": REFUSAL_COLOUR, "mec": "black", "mew": 1.0, "ls": ""}
+"""A refused arm motion's mark: a large red cross edged in black, unlike the small round objects."""
 
 
 @dataclass(frozen=True)
@@ -169,6 +173,17 @@ def draw_path(ax: plt.Axes, trajectory: np.ndarray) -> None:
     ax.plot(*trajectory[-1], zorder=10, **END_STYLE)
 
 
+def draw_refusals(ax: plt.Axes, refusals: list[dict]) -> None:
+    """A cross where the base stood at each refused arm motion (a record's `arm_refusals`)."""
+    if refusals:
+        ax.plot([r["x"] for r in refusals], [r["y"] for r in refusals], zorder=11, **REFUSAL_STYLE)
+
+
+def refusal_keys(refusals: list[dict]) -> list:
+    """The legend key of the refusals' cross, only where there is one."""
+    return [Line2D([], [], label="arm motion refused", **REFUSAL_STYLE)] if refusals else []
+
+
 def episode_keys(target: str = "target", goal: str = "goal-room tables") -> list:
     """Legend keys of the task marks and the path."""
     return [
@@ -199,15 +214,19 @@ def episode_figure(
     house: HouseSpec, costmap: CostMap | None, episode: dict, heading: str, trajectory: bool = True
 ) -> tuple[plt.Figure, plt.Axes]:
     """The map of one episode (a result record): task marks, the path unless `trajectory` is
-    False (the replay page draws it itself), a legend, labels, and a title of `heading` and the
-    outcome with its reason. The layout is final: world-to-pixel transforms hold after it."""
+    False (the replay page draws it itself), the refused arm motions, a legend, labels, and a
+    title of `heading` and the outcome with its reason. The layout is final: world-to-pixel
+    transforms hold after it."""
     fig, ax = new_map(house, costmap)
     mark_task(ax, house, episode)
     if trajectory and len(episode["trajectory"]) > 1:
         draw_path(ax, np.array(episode["trajectory"]))
+    refusals = episode.get("arm_refusals") or []  # absent in results files before MOMA's arm
+    draw_refusals(ax, refusals)
     target, goal = episode["target"]["category"].replace("_", " "), episode["goal_room"].replace("_", " ")
     title = "\n".join(textwrap.wrap(f"{heading}: {outcome(episode)}", 100))
-    finish_map(fig, ax, house, episode_keys(f"target: {target}", f"goal: {goal} table") + house_keys(), title)
+    keys = episode_keys(f"target: {target}", f"goal: {goal} table") + refusal_keys(refusals) + house_keys()
+    finish_map(fig, ax, house, keys, title)
     return fig, ax
 
 
