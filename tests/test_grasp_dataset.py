@@ -194,3 +194,27 @@ def test_cli_show_and_collect_arguments(tiny_grasp_data, tmp_path):
     assert bad.exit_code != 0 and "exactly one" in bad.output
     bad = runner.invoke(app, ["grasp", "collect", "--seeds", "0", "--out", str(tmp_path / "x"), "--categories", "cup"])
     assert bad.exit_code != 0 and "unknown categories" in bad.output
+
+
+def test_pieces_record_a_moma_robot_and_refuse_another(tiny_grasp_data, tmp_path):
+    """A free-hand piece records no robot (its meta is as before the setting); MOMA's pieces record
+    "moma", take only the hand views the arm takes, and neither is resumed by the other robot."""
+    out, config, _, _ = tiny_grasp_data
+    assert "robot" not in config.header() and CollectConfig(robot="moma").header()["robot"] == "moma"
+    assert all("robot" not in layout.piece_meta(p) for p in layout.list_pieces(out))
+    with pytest.raises(ValueError, match="'robot': 'free-hand'"):
+        collect([0], out, replace(config, robot="moma"))
+    moma = tmp_path / "moma"
+    shutil.copytree(out / "grasp_label", moma / "grasp_label")
+    one = replace(config, pieces_per_object=1, robot="moma")
+    stats = collect([0], moma, one)
+    pieces = layout.list_pieces(moma)
+    assert stats["pieces"] == len(pieces) == 1 and stats["run"]["config"]["robot"] == "moma"
+    piece = layout.load_piece(pieces[0])
+    assert piece.meta["robot"] == "moma" and piece.meta["cameras"][0] == "head" and len(piece["points"]) > 100
+    with pytest.raises(ValueError, match="'robot': 'moma'"):
+        collect([0], moma, replace(one, robot="free-hand"))
+    with pytest.raises(ValueError, match="unknown robot 'kuka'"):
+        CollectConfig(robot="kuka")
+    bad = CliRunner().invoke(app, ["grasp", "collect", "--seeds", "0", "--out", str(tmp_path / "x"), "--robot", "kuka"])
+    assert bad.exit_code == 2 and "kuka" in bad.output

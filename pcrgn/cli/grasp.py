@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from pcrgn.cli.errors import writable_file, writable_folder
-from pcrgn.cli.options import parse_camera_size, scene_seeds
+from pcrgn.cli.options import parse_camera_size, robot_option, scene_seeds
 from pcrgn.cli.words import counted
 
 app = typer.Typer(help="Grasp labels and the grasp dataset (GraspNet layout).", no_args_is_help=True)
@@ -60,8 +60,10 @@ def grasp_collect(
     camera: str = typer.Option("640x480", help="Camera size WxH."),
     workers: int = typer.Option(1, min=1, help="Parallel workers (Ray); 1 runs in this process."),
     address: str = typer.Option(None, help="Ray cluster address to join instead of a local Ray."),
+    robot: str = robot_option("free-hand"),
 ) -> None:
-    """Drive to every target as PCRGN does, capture its views and write labelled pieces."""
+    """Drive to every target as PCRGN does, capture its views and write labelled pieces (with
+    --robot moma, only the hand views the arm takes)."""
     from pcrgn.grasp.dataset.collect import CollectConfig, collect
 
     scenes = scene_seeds(split, seeds)
@@ -70,7 +72,7 @@ def grasp_collect(
     try:
         wanted = tuple(c.strip() for c in categories.split(",")) if categories else None
         config = CollectConfig(
-            pieces, wanted, objects_per_scene, (width, height), min_pieces_per_category=min_per_category
+            pieces, wanted, objects_per_scene, (width, height), min_pieces_per_category=min_per_category, robot=robot
         )
         stats = collect(scenes, out, config, workers, address)
     except ValueError as error:

@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from pcrgn.cli.errors import writable_file, writable_folder
-from pcrgn.cli.options import parse_camera_inputs, parse_camera_size, scene_seeds
+from pcrgn.cli.options import parse_camera_inputs, parse_camera_size, robot_option, scene_seeds
 from pcrgn.cli.words import counted
 
 app = typer.Typer(help="The learned instance segmenter: its data, training and evaluation.", no_args_is_help=True)
@@ -30,8 +30,10 @@ def seg_collect(
     appearance: str = typer.Option(
         "wide", help="Randomisation of the randomised scenes: wide (every colour alike) or mild (objects less)."
     ),
+    robot: str = robot_option("free-hand"),
 ) -> None:
-    """Render the segmenter's COCO data set (images, RLE masks) from the robot's viewpoints."""
+    """Render the segmenter's COCO data set (images, RLE masks) from the robot's viewpoints (with
+    --robot moma, only the hand views the arm takes)."""
     from rich.console import Console
     from rich.table import Table
 
@@ -40,7 +42,7 @@ def seg_collect(
     scenes = scene_seeds(split, seeds)
     writable_folder(out)
     try:
-        config = CollectConfig(views, randomize, scale, appearance)
+        config = CollectConfig(views, randomize, scale, appearance, robot)
         stats = collect(scenes, out, config, workers, address)
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None

@@ -11,6 +11,12 @@ Scenes run in parallel on Ray (local by default, a cluster by address; one worke
 process). A piece is finished when its piece.npz exists (written last, atomically) with this run's
 header; a rerun redoes only the others. Missing or stale prototype labels are made on the way
 (`labels.driver.labels_for`), so `pcrgn grasp labels` first is faster but not required.
+
+`CollectConfig.robot` picks the robot the pieces are taken with (`WorldConfig.robot_kind`): with
+"moma" the hand views are those MOMA's arm takes (`capture_piece` skips the refused ones) and a
+piece's meta records ``"robot": "moma"``; a free-hand piece records nothing (pieces written before
+the setting are the free hand's), so the free hand's pieces are what they were. A piece of another
+robot is never resumed.
 """
 
 from __future__ import annotations
@@ -44,6 +50,8 @@ from pcrgn.parallel import job_progress, run_jobs
 from pcrgn.sim.splits import split_seeds
 
 PIECES_PER_OBJECT = 4
+COLLECTION_ROBOT = "free-hand"
+"""The robot of pieces that record none (`CollectConfig.robot`)."""
 """The train houses hold 52-93 instances per category, so 4 pieces each give >= 208 per category."""
 
 
@@ -70,8 +78,14 @@ class CollectConfig:
     min_pieces_per_category: int | None = None
     """Visit a category's targets only in the first houses (in seed order) whose targets plan this
     many of its pieces; later houses skip it (None: every house, every category)."""
+    robot: str = COLLECTION_ROBOT
+    """The robot the pieces are taken with (`WorldConfig.robot_kind`: "free-hand" or "moma")."""
 
     def __post_init__(self) -> None:
+        from pcrgn.sim.scene import ROBOT_KINDS
+
+        if self.robot not in ROBOT_KINDS:
+            raise ValueError(f"unknown robot {self.robot!r}; known: {', '.join(ROBOT_KINDS)}")
         if self.pieces_per_object < 1:
             raise ValueError(f"pieces_per_object must be at least 1, got {self.pieces_per_object}")
         if self.min_pieces_per_category is not None and self.min_pieces_per_category < 1:
@@ -86,12 +100,15 @@ class CollectConfig:
                 raise ValueError(f"unknown categories {unknown}; known: {', '.join(CATEGORIES)}")
 
     def header(self) -> dict:
-        return {
+        header = {
             "format": layout.FORMAT,
             "camera": list(self.camera),
             "target_voxel": self.target_voxel,
             "scene_voxel": self.scene_voxel,
         }
+        if self.robot != COLLECTION_ROBOT:  # the free hand's pieces stay as they were
+            header["robot"] = self.robot
+        return header
 
 
 def labels_dir(out: Path) -> Path:
@@ -114,15 +131,16 @@ _WORLD: dict = {}
 _MODELS: dict = {}
 
 
-def _world(camera: tuple[int, int]):
+def _world(camera: tuple[int, int], robot: str = COLLECTION_ROBOT):
     from pcrgn.geometry.camera import Intrinsics
     from pcrgn.sim.world import World, WorldConfig
 
-    if camera not in _WORLD:
+    key = (camera, robot)
+    if key not in _WORLD:
         intrinsics = Intrinsics.default(*camera)
         _WORLD.clear()
-        _WORLD[camera] = World(WorldConfig(head_camera=intrinsics, hand_camera=intrinsics))
-    return _WORLD[camera]
+        _WORLD[key] = World(WorldConfig(head_camera=intrinsics, hand_camera=intrinsics, robot_kind=robot))
+    return _WORLD[key]
 
 
 def _labelled(category: str, seed: int, out: Path, settings: LabelSettings) -> tuple[LabelledModel, str]:
@@ -151,7 +169,7 @@ def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
     """Every piece of house `seed` not yet finished in `out`; a summary."""
     out = Path(out)
     start = time.perf_counter()
-    world = _world(tuple(config.camera))
+    world = _world(tuple(config.camera), config.robot)
     world.reset(seed, 0, allow_segmentation=True)
     house = world.house
     prototypes = load_prototypes(labels_dir(out) / PROTOTYPES_FILE)
@@ -270,6 +288,8 @@ def _finished_meta(out: Path, seed: int, index: int, piece: int, header: dict) -
     meta = layout.piece_meta(layout.piece_dir(out, seed, index, piece))
     if meta is None:
         return None
+    meta = {"robot": COLLECTION_ROBOT, **meta}  # a piece that records no robot is the free hand's
+    header = {**header, "robot": header.get("robot", COLLECTION_ROBOT)}
     found = {k: meta.get(k) for k in header}
     if found != header:
         raise ValueError(

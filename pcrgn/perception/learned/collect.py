@@ -8,6 +8,13 @@ written as COCO: ``DIR/images/*.png`` and
 rendered with randomised lights and colours by default (`pcrgn.sim.appearance`, the named
 randomisation `CollectConfig.appearance`); other seeds as the benchmark renders them.
 
+`CollectConfig.robot` picks the robot the views are taken with (`WorldConfig.robot_kind`): with
+"moma" the arm is in the scene (in the head camera, at the hand camera's edges; ground truth labels
+it 0, as the floor) and only the hand views the arm takes are kept: a view whose motion the arm
+refuses (`ReachError`) is left out, its index listed in the shard's ``refused_views``. A moma shard
+records ``"robot": "moma"``; a free-hand shard records nothing (shards written before the setting
+are the free hand's), so the free hand's output is what it was.
+
 Scenes run in parallel on Ray (local by default, a cluster by address; one worker runs in this
 process). Each finished scene writes ``DIR/shards/<seed>.json`` atomically after its images, so a
 rerun skips it; ``annotations.json`` and ``stats.json`` are merged from every shard in DIR.
@@ -38,6 +45,8 @@ TRAIN_VIEWS = 96
 EVAL_VIEWS = 50
 """Views per scene of any other seed (val, test)."""
 _APPEARANCE_TAG = 0xC010
+COLLECTION_ROBOT = "free-hand"
+"""The robot of shards that record none (`CollectConfig.robot`)."""
 
 
 class SegView(NamedTuple):
@@ -65,11 +74,16 @@ class CollectConfig:
     """Downsampling of the 640x480 frames (`categories.SCALES`)."""
     appearance: str = "wide"
     """Which randomisation of `pcrgn.sim.appearance.APPEARANCES` the randomised scenes get."""
+    robot: str = COLLECTION_ROBOT
+    """The robot the views are taken with (`WorldConfig.robot_kind`: "free-hand" or "moma")."""
 
     def __post_init__(self) -> None:
         from pcrgn.sim.appearance import APPEARANCES
+        from pcrgn.sim.scene import ROBOT_KINDS
 
         min_area(self.scale)  # checks the scale
+        if self.robot not in ROBOT_KINDS:
+            raise ValueError(f"unknown robot {self.robot!r}; known: {', '.join(ROBOT_KINDS)}")
         if self.appearance not in APPEARANCES:
             raise ValueError(f"unknown appearance {self.appearance!r}; known: {', '.join(APPEARANCES)}")
         if self.views is not None and not 1 <= self.views < coco.MAX_VIEWS:
@@ -106,7 +120,9 @@ def iter_scene_views(
     appearance: str = "wide",
 ) -> Iterator[SegView]:
     """Render the views of scene `seed` (view indices 0..views-1, or `indices`), one at a time,
-    downsampled by `scale`; randomised views with the named `appearance`."""
+    downsampled by `scale`; randomised views with the named `appearance`. The world's robot takes
+    them; a view it cannot take (`_capture` refused) is skipped, so fewer may come. Right after a
+    view is yielded the world still stands as it was rendered."""
     from pcrgn.sim.appearance import APPEARANCES, randomized
     from pcrgn.sim.world import World
 
@@ -121,7 +137,8 @@ def iter_scene_views(
                 frame = _capture(world, spec)
         else:
             frame = _capture(world, spec)
-        yield _seg_view(world, seed, spec, frame, randomize, scale)
+        if frame is not None:
+            yield _seg_view(world, seed, spec, frame, randomize, scale)
 
 
 def scene_views(
@@ -134,10 +151,18 @@ def scene_views(
 
 
 def _capture(world, spec: ViewSpec):
-    world.move_to(*spec.base)
-    world.look(*spec.head)
-    if spec.hand is not None:
-        world.move_hand(spec.hand)
+    """The view's frame, or None when the robot refuses a motion of it (MOMA's arm: a hand pose
+    its IK or planner cannot take, or a stow before the drive; nothing moved). The free hand's
+    views are planned within its reach (`views.check_reach`), so it takes them all."""
+    from pcrgn.sim.robot import ReachError
+
+    try:
+        world.move_to(*spec.base)
+        world.look(*spec.head)
+        if spec.hand is not None:
+            world.move_hand(spec.hand)
+    except ReachError:
+        return None
     return world.sensors(spec.camera, segmentation=True)
 
 
@@ -156,7 +181,7 @@ def shard_path(out: Path, seed: int) -> Path:
 
 
 def _shard_header(seed: int, config: CollectConfig) -> dict:
-    return {
+    header = {
         "format": FORMAT,
         "scene_seed": seed,
         "views": config.views_for(seed),
@@ -164,34 +189,46 @@ def _shard_header(seed: int, config: CollectConfig) -> dict:
         "scale": config.scale,
         "appearance": config.appearance_for(seed),
     }
+    if config.robot != COLLECTION_ROBOT:  # the free hand's shards stay as they were
+        header["robot"] = config.robot
+    return header
 
 
-_WORLD = None
+_WORLDS: dict = {}
+
+
+def _world(robot: str):
+    """This process's World of `robot`, built once."""
+    from pcrgn.sim.world import World, WorldConfig
+
+    if robot not in _WORLDS:
+        _WORLDS[robot] = World(WorldConfig(robot_kind=robot))
+    return _WORLDS[robot]
 
 
 def collect_scene(seed: int, out: Path, config: CollectConfig) -> dict:
     """Render and write scene `seed`'s images, then its shard; a summary of the shard."""
-    global _WORLD
     from PIL import Image
 
-    from pcrgn.sim.world import World
-
-    if _WORLD is None:
-        _WORLD = World()
+    world = _world(config.robot)
     out = Path(out)
     (out / "images").mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     header = _shard_header(seed, config)
     images, annotations = [], []
     views = iter_scene_views(
-        seed, header["views"], header["randomize"], _WORLD, scale=config.scale, appearance=config.appearance
+        seed, header["views"], header["randomize"], world, scale=config.scale, appearance=config.appearance
     )
     for view in views:
         Image.fromarray(view.image).save(out / view.entry["file_name"])
         images.append(view.entry)
         annotations.extend(view.annotations)
     seconds = time.perf_counter() - start
-    coco.write_json(shard_path(out, seed), {**header, "seconds": seconds, "images": images, "annotations": annotations})
+    shard = {**header, "seconds": seconds, "images": images, "annotations": annotations}
+    if config.robot != COLLECTION_ROBOT:
+        taken = {entry["view"] for entry in images}
+        shard["refused_views"] = [i for i in range(header["views"]) if i not in taken]
+    coco.write_json(shard_path(out, seed), shard)
     return {"scene_seed": seed, "images": len(images), "seconds": seconds}
 
 
@@ -202,7 +239,7 @@ def _finished(out: Path, seed: int, config: CollectConfig) -> bool:
     if not path.exists():
         return False
     shard = _with_legacy_appearance(json.loads(path.read_text()))
-    header = _shard_header(seed, config)
+    header = {**_shard_header(seed, config), "robot": config.robot}
     found = {key: shard.get(key) for key in header}
     if found != header:
         raise ValueError(f"{path} was collected with {found}, not {header}: use another --out or delete the shard")
@@ -210,9 +247,12 @@ def _finished(out: Path, seed: int, config: CollectConfig) -> bool:
 
 
 def _with_legacy_appearance(shard: dict) -> dict:
-    """Shards written before `CollectConfig.appearance` existed were randomised the "wide" way."""
+    """Shards written before `CollectConfig.appearance` existed were randomised the "wide" way;
+    a shard that records no robot is the free hand's."""
     if "appearance" not in shard:
         shard = {**shard, "appearance": "wide" if shard.get("randomize") else None}
+    if "robot" not in shard:
+        shard = {**shard, "robot": COLLECTION_ROBOT}
     return shard
 
 
@@ -220,16 +260,21 @@ def merge(out: Path) -> dict:
     """Merge every shard in ``out/shards`` into ``out/annotations.json``; the dataset dict."""
     out = Path(out)
     images, annotations, info = [], [], {"scenes": []}
-    scales = set()
+    scales, robots = set(), set()
     for path in sorted((out / "shards").glob("*.json"), key=lambda p: int(p.stem)):
         shard = _with_legacy_appearance(json.loads(path.read_text()))
         scales.add(shard["scale"])
+        robots.add(shard["robot"])
         images.extend(shard["images"])
         annotations.extend(shard["annotations"])
         info["scenes"].append({k: shard[k] for k in ("scene_seed", "views", "randomize", "appearance", "seconds")})
     if len(scales) > 1:
         raise ValueError(f"{out}/shards mixes collection scales {sorted(scales)}: one data set has one scale")
+    if len(robots) > 1:
+        raise ValueError(f"{out}/shards mixes robots {sorted(robots)}: one data set is taken by one robot")
     scale = scales.pop() if scales else NETWORK_SCALE
+    if robots and robots != {COLLECTION_ROBOT}:
+        info["robot"] = robots.pop()
     dataset = coco.coco_dataset(images, annotations, {"format": FORMAT, "scale": scale, **info})
     coco.write_json(out / "annotations.json", dataset)
     return dataset
