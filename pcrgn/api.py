@@ -19,6 +19,7 @@ from pcrgn.parallel import in_process
 from pcrgn.runner.evaluate import evaluate as evaluate_pairs
 from pcrgn.runner.run import EvalConfig
 from pcrgn.sim.house.generate import validate_seed
+from pcrgn.sim.robot import DEFAULT_ROBOT
 from pcrgn.sim.splits import split_seeds
 
 
@@ -60,7 +61,7 @@ def evaluate(
     address: str | None = None,
     out: Path | str | None = None,
     agent_options: Mapping[str, object] | None = None,
-    robot: str = "free-hand",
+    robot: str = DEFAULT_ROBOT,
 ) -> dict:
     """Run `agent` (a registered name, a `module:Class` spec, an entry-point name or an `Agent`
     subclass) on episode seeds 0..episodes-1 of each scene and return the results.
@@ -69,7 +70,7 @@ def evaluate(
     `pcrgn eval --out`; without it they are kept in a temporary file. `agent_options` set fields
     of the agent's config by name, as `pcrgn eval --agent-option` does (PCRGN's:
     `pcrgn.agents.pcrgn_config.PcrgnConfig`), e.g. `{"place_tries": 4, "room_pans": (0.0, 0.8)}`.
-    `robot`: "free-hand" (the floating hand, the default while the MOMA arm is being built) or "moma".
+    `robot`: "moma" (MOMA's lift and Kinova arm, the default) or "free-hand" (the floating hand).
     Bad input raises ValueError before any episode runs.
     """
     if episodes < 1 or workers < 1:

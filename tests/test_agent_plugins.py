@@ -78,9 +78,11 @@ def test_a_fresh_process_builds_the_agent_from_its_spec_alone(tmp_path) -> None:
 
 
 def test_both_examples_score_an_episode(world: World) -> None:
-    minimal = run_episode(EvalConfig(MINIMAL, "easy", clock="sim"), 0, 1, world)
+    minimal = run_episode(EvalConfig(MINIMAL, "easy", clock="sim", robot="free-hand"), 0, 1, world)
     assert minimal["state"] == "FINISHED" and minimal["total"] > 40 and minimal["error"] is None
-    own = run_episode(EvalConfig("examples.own_perception_agent:MyPcrgnAgent", "easy", clock="sim"), 0, 1, world)
+    own = run_episode(
+        EvalConfig("examples.own_perception_agent:MyPcrgnAgent", "easy", clock="sim", robot="free-hand"), 0, 1, world
+    )
     assert own["state"] == "FINISHED" and own["total"] > 80 and own["segmenter"] == "eroded-ground-truth"
 
 

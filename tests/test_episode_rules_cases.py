@@ -195,7 +195,9 @@ class Script(Agent):
 
 def run_script(world: World, episode_seed: int, *steps: Callable[[Client], object], track: str = "easy") -> dict:
     """One run_episode on the sim clock with the scripted agent; its result record."""
-    return run_episode(EvalConfig("script", track, clock="sim"), SCENE, episode_seed, world, agent=Script(*steps))
+    return run_episode(
+        EvalConfig("script", track, clock="sim", robot="free-hand"), SCENE, episode_seed, world, agent=Script(*steps)
+    )
 
 
 def declare(client: Client) -> bool:
@@ -484,7 +486,9 @@ def test_a_request_out_of_order_fails_and_keeps_the_score(
     }
     after = lambda c: c.look(0.2, 0.35)  # noqa: E731  (must raise EpisodeOver: never reached)
     agent = Script(*(actions[s] for s in steps), after)
-    result = run_episode(EvalConfig("script", "easy", clock="sim"), SCENE, NEAR_START, world, agent=agent)
+    result = run_episode(
+        EvalConfig("script", "easy", clock="sim", robot="free-hand"), SCENE, NEAR_START, world, agent=agent
+    )
     assert result["state"] == FAILED and "out of order" in result["failure"]
     assert result["stage"] == stage and result["error"] is None
     assert len(agent.returned) == len(steps)  # the look after the failure raised EpisodeOver
@@ -555,7 +559,13 @@ def test_sim_clock_totals_are_exactly_reproducible_and_ignore_compute(world: Wor
         ]
 
     runs = [
-        run_episode(EvalConfig("script", "easy", clock="sim"), SCENE, NEAR_START, world, agent=Script(*script(t)))
+        run_episode(
+            EvalConfig("script", "easy", clock="sim", robot="free-hand"),
+            SCENE,
+            NEAR_START,
+            world,
+            agent=Script(*script(t)),
+        )
         for t in (0.0, 0.1)
     ]
     for key in ("total", "tracks", "search", "grasp", "place", "t_search", "t_place", "t_end", "state"):
@@ -565,7 +575,11 @@ def test_sim_clock_totals_are_exactly_reproducible_and_ignore_compute(world: Wor
     assert runs[0]["search"] == pytest.approx((1 - 0.6 / 600) * 40, abs=1e-12)  # 39.96
 
     realtime = run_episode(
-        EvalConfig("script", "easy", clock="realtime"), SCENE, NEAR_START, world, agent=Script(*script(0.1))
+        EvalConfig("script", "easy", clock="realtime", robot="free-hand"),
+        SCENE,
+        NEAR_START,
+        world,
+        agent=Script(*script(0.1)),
     )
     assert realtime["t_search"] >= 0.6 + 3 * 0.1  # three steps of 0.1 s thinking before declaring
     assert realtime["search"] < runs[0]["search"]
@@ -597,7 +611,7 @@ def test_segmentation_is_refused_where_the_track_does_not_allow_it(
         plain = client.sensors("head")
         seen["plain"] = plain.segmentation
 
-    config = EvalConfig("script", track, clock="sim", segmentation=override)
+    config = EvalConfig("script", track, clock="sim", segmentation=override, robot="free-hand")
     result = run_episode(config, SCENE, NEAR_START, world, agent=Script(probe, declare))
     assert seen["allowed"] is allowed
     assert seen.get("refused", False) is not allowed

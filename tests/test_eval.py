@@ -40,7 +40,7 @@ def stable(result: dict) -> dict:
 @pytest.mark.slow
 @pytest.mark.parametrize("agent", ["oracle", "baseline"])
 def test_same_seeds_give_the_same_episode_and_score_on_the_sim_clock(world: World, agent: str) -> None:
-    config = EvalConfig(agent, "easy", clock="sim")
+    config = EvalConfig(agent, "easy", clock="sim", robot="free-hand")
     first = run_episode(config, 0, 1, world)
     second = run_episode(config, 0, 1, World(world.config))
     assert stable(first) == stable(second)
@@ -48,8 +48,8 @@ def test_same_seeds_give_the_same_episode_and_score_on_the_sim_clock(world: Worl
 
 
 def test_oracle_beats_baseline_and_scores_near_the_ceiling(world: World) -> None:
-    oracle = run_episode(EvalConfig("oracle", "easy", clock="sim"), 0, 2, world)
-    baseline = run_episode(EvalConfig("baseline", "easy", clock="sim"), 0, 2, world)
+    oracle = run_episode(EvalConfig("oracle", "easy", clock="sim", robot="free-hand"), 0, 2, world)
+    baseline = run_episode(EvalConfig("baseline", "easy", clock="sim", robot="free-hand"), 0, 2, world)
     assert oracle["privileged"] and not baseline["privileged"]
     assert oracle["state"] == "FINISHED" and oracle["total"] > 85
     assert oracle["total"] >= baseline["total"]
@@ -57,19 +57,19 @@ def test_oracle_beats_baseline_and_scores_near_the_ceiling(world: World) -> None
 
 
 def test_baseline_without_segmentation_cannot_recognise_the_target(world: World) -> None:
-    result = run_episode(EvalConfig("baseline", "normal", clock="sim"), 0, 2, world)
+    result = run_episode(EvalConfig("baseline", "normal", clock="sim", robot="free-hand"), 0, 2, world)
     assert result["grasp"] == 0.0 and result["place"] == 0.0
 
 
 def test_an_agent_that_raises_is_recorded_as_failed(world: World, crashing_agent) -> None:
-    result = run_episode(EvalConfig("crashing", "easy", clock="sim"), 0, 0, world)
+    result = run_episode(EvalConfig("crashing", "easy", clock="sim", robot="free-hand"), 0, 0, world)
     assert result["state"] == "FAILED" and "perception exploded" in result["failure"]
     assert "RuntimeError" in result["error"] and result["total"] == 0.0
 
 
 def test_evaluation_resumes_without_redoing_finished_episodes(tmp_path, crashing_agent) -> None:
     out = tmp_path / "results.json"
-    config = EvalConfig("crashing", "easy", clock="sim")
+    config = EvalConfig("crashing", "easy", clock="sim", robot="free-hand")
     ran = []
     evaluate(config, [(0, 0), (0, 1)], out, on_episode=ran.append)
     assert len(ran) == 2
@@ -80,12 +80,12 @@ def test_evaluation_resumes_without_redoing_finished_episodes(tmp_path, crashing
     assert data["agent"] == "crashing" and data["clock"] == "sim" and data["rules"] == "mrgnc"
     assert data["aggregate"]["n"] == 3 == len(result["episodes"])
     with pytest.raises(ValueError, match="different run"):
-        evaluate(EvalConfig("crashing", "grasp", clock="sim"), [(0, 0)], out)
+        evaluate(EvalConfig("crashing", "grasp", clock="sim", robot="free-hand"), [(0, 0)], out)
 
 
 @pytest.mark.slow
 def test_parallel_evaluation_on_ray_matches_the_serial_one(tmp_path) -> None:
-    config = EvalConfig("baseline", "easy", clock="sim")
+    config = EvalConfig("baseline", "easy", clock="sim", robot="free-hand")
     pairs = [(0, 0), (1, 0)]
     serial = evaluate(config, pairs, tmp_path / "serial.json")
     parallel = evaluate(config, pairs, tmp_path / "ray.json", workers=2)
@@ -97,7 +97,7 @@ def test_parallel_evaluation_on_ray_matches_the_serial_one(tmp_path) -> None:
 
 def test_a_fresh_evaluation_replaces_the_saved_episodes(tmp_path, crashing_agent) -> None:
     out = tmp_path / "results.json"
-    config = EvalConfig("crashing", "easy", clock="sim")
+    config = EvalConfig("crashing", "easy", clock="sim", robot="free-hand")
     evaluate(config, [(0, 0), (0, 1)], out)
     ran = []
     result = evaluate(config, [(0, 1)], out, on_episode=ran.append, fresh=True)
@@ -183,7 +183,7 @@ def test_a_run_refused_for_its_agent_leaves_no_output_folder(tmp_path) -> None:
 
 @pytest.mark.parametrize("name", sorted(agents.AGENTS))
 def test_every_registered_agent_runs_an_episode(world: World, name: str) -> None:
-    result = run_episode(EvalConfig(name, "easy", clock="sim"), 0, 3, world)
+    result = run_episode(EvalConfig(name, "easy", clock="sim", robot="free-hand"), 0, 3, world)
     assert result["error"] is None, result["error"]
     assert 0.0 <= result["total"] <= 100.0
     assert result["state"] in ("FINISHED", "FAILED") or result["failure"].startswith("the agent stopped")
@@ -191,7 +191,7 @@ def test_every_registered_agent_runs_an_episode(world: World, name: str) -> None
 
 
 def test_pcrgn_finds_grasps_and_places_with_ground_truth_masks(world: World) -> None:
-    result = run_episode(EvalConfig("pcrgn", "easy", clock="sim"), 0, 0, world)
+    result = run_episode(EvalConfig("pcrgn", "easy", clock="sim", robot="free-hand"), 0, 0, world)
     assert result["state"] == "FINISHED", result["failure"]
     assert result["grasp"] > 25 and result["t_search"] < 120
     assert not result["privileged"]
@@ -217,7 +217,9 @@ def test_the_baseline_grasps_with_a_named_detector_and_submits_its_top_ten(world
 
     monkeypatch.setitem(registry.DETECTORS, "spy-baseline", lambda weights=None: SpyDetector())
     SpyDetector.calls = []
-    result = run_episode(EvalConfig("baseline", "easy", clock="sim", detector="spy-baseline"), 0, 2, world)
+    result = run_episode(
+        EvalConfig("baseline", "easy", clock="sim", detector="spy-baseline", robot="free-hand"), 0, 2, world
+    )
     assert result["detector"] == "spy-baseline" and len(SpyDetector.calls) == 1
     request, found = SpyDetector.calls[0]
     assert len(request.target) >= 30 and request.viewpoint.shape == (4, 4)

@@ -154,7 +154,9 @@ def test_an_old_file_loads_validates_and_reports_but_is_not_resumed(name: str, t
     assert markdown_table([data]).splitlines()[2].startswith(f"| {data['agent']} | {data['track']} |")
     copy = tmp_path / name
     copy.write_text(json.dumps(data))
-    config = EvalConfig(data["agent"], data["track"], data["rules"], data["clock"], data["segmentation"])
+    config = EvalConfig(
+        data["agent"], data["track"], data["rules"], data["clock"], data["segmentation"], robot="free-hand"
+    )  # an old file is the free hand's
     with pytest.raises(ValueError, match=r"holds a different run \(agent_options None") as error:
         results.load(copy, config.header())
     assert "\n" not in str(error.value)

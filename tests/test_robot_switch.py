@@ -53,7 +53,7 @@ def test_every_command_refuses_an_unknown_robot_in_one_line(command, no_episodes
 
 
 def test_the_run_config_checks_the_robot_and_its_world() -> None:
-    assert EvalConfig("oracle").robot == "free-hand" and EvalConfig("oracle").header()["robot"] == "free-hand"
+    assert EvalConfig("oracle").robot == "moma" and EvalConfig("oracle").header()["robot"] == "moma"
     with pytest.raises(ValueError, match="unknown robot 'arm'"):
         EvalConfig("oracle", robot="arm")
     with pytest.raises(ValueError, match="unknown robot 'arm'"):
@@ -65,15 +65,16 @@ def test_the_run_config_checks_the_robot_and_its_world() -> None:
 
 def test_an_old_file_resumes_as_the_free_hand_and_not_with_the_arm(no_episodes, tmp_path) -> None:  # noqa: F811
     out = tmp_path / "old.json"
-    header = EvalConfig("oracle", clock="sim").header()
+    header = EvalConfig("oracle", clock="sim", robot="free-hand").header()
     old = {key: value for key, value in header.items() if key != "robot"}
     results.save(out, old, [minimal_record(0, 0)])
     assert results.load(out, header) == [minimal_record(0, 0)]
-    line = _fails([*EVAL, "--robot", "moma", "--out", str(out)])
-    assert "holds a different run (robot 'free-hand' (this run: 'moma'))" in line
+    for robot in (["--robot", "moma"], []):  # moma is the default
+        line = _fails([*EVAL, *robot, "--out", str(out)])
+        assert "holds a different run (robot 'free-hand' (this run: 'moma'))" in line
     arm_run = tmp_path / "moma.json"
     results.save(arm_run, EvalConfig("oracle", clock="sim", robot="moma").header(), [minimal_record(0, 0)])
-    assert "robot 'moma' (this run: 'free-hand')" in _fails([*EVAL, "--out", str(arm_run)])
+    assert "robot 'moma' (this run: 'free-hand')" in _fails([*EVAL, "--robot", "free-hand", "--out", str(arm_run)])
 
 
 class _LiftOnce(Agent):

@@ -155,7 +155,7 @@ finished)."""
 
 @pytest.mark.slow
 def test_pcrgn_finds_the_target_on_the_normal_track_without_ground_truth(full_world) -> None:
-    result = run_episode(EvalConfig("pcrgn", "normal", clock="sim"), SEARCH_SCENE, 0, full_world)
+    result = run_episode(EvalConfig("pcrgn", "normal", clock="sim", robot="free-hand"), SEARCH_SCENE, 0, full_world)
     assert result["segmenter"] == "learned"
     assert result["error"] is None
     assert result["search"] > 0, result["failure"]

@@ -9,6 +9,7 @@ import typer
 
 from pcrgn.cli.errors import bad
 from pcrgn.sim.house.generate import validate_seed
+from pcrgn.sim.robot import DEFAULT_ROBOT
 
 
 def one_of(known: tuple[str, ...]) -> Callable[[str], str]:
@@ -38,8 +39,8 @@ def checked(check: Callable[[str], str]) -> Callable[[str | None], str | None]:
 
 
 ROBOT_HELP = (
-    "free-hand (the floating hand; the default while the MOMA arm is being built) | moma (MOMA's lift and "
-    "Kinova arm, moved through IK and planned motions)."
+    "moma (MOMA's lift and Kinova arm, moved through IK and planned motions) | free-hand (the floating "
+    "hand of the earlier figures)."
 )
 
 
@@ -51,9 +52,10 @@ def check_robot(value: str) -> str:
     return one_of(ROBOT_KINDS)(value)
 
 
-def robot_option() -> typer.models.OptionInfo:
-    """The `--robot` option of the commands that build a World."""
-    return typer.Option("free-hand", callback=check_robot, help=ROBOT_HELP)
+def robot_option(default: str = DEFAULT_ROBOT) -> typer.models.OptionInfo:
+    """The `--robot` option of the commands that build a World (the collectors default to the free
+    hand, the robot the shipped data sets were taken with)."""
+    return typer.Option(default, callback=check_robot, help=ROBOT_HELP)
 
 
 def parse_seeds(text: str, option: str = "--seeds") -> list[int]:

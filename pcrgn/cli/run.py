@@ -41,7 +41,8 @@ def demo(
         f"search {result['search']:.1f} + grasp {result['grasp']:.1f} + place {result['place']:.1f} "
         f"= {result['total']:.1f} ({result['state']}{': ' + result['failure'] if result['failure'] else ''})"
     )
-    typer.echo(f"wrote {out}/map.png, head_view.png, hand_view.png, grasps.png, episode.gif")
+    robot_picture = ", robot.png" if robot == "moma" else ""
+    typer.echo(f"wrote {out}/map.png, head_view.png, hand_view.png, grasps.png, episode.gif{robot_picture}")
 
 
 def eval_command(

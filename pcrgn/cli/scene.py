@@ -21,7 +21,8 @@ def scene_show(
     height: int = typer.Option(480, min=16, max=4096, help="Camera image height (px)."),
     robot: str = robot_option(),
 ) -> None:
-    """Write a top-down map and the head and hand camera views from the start pose."""
+    """Write a top-down map and the head and hand camera views from the start pose; with
+    `--robot moma` also robot.png, the robot with its arm in the house."""
     from pcrgn.viz.scene import show_scene
 
     writable_folder(out)

@@ -29,7 +29,9 @@ from pcrgn.geometry.frame import Frame
 from pcrgn.grasp.registry import check_detector
 from pcrgn.perception.registry import check_segmenter
 from pcrgn.runner.provenance import run_provenance
+from pcrgn.sim.arm.motion import ArmMotion
 from pcrgn.sim.house.generate import validate_seed
+from pcrgn.sim.robot import DEFAULT_ROBOT
 from pcrgn.sim.scene import ROBOT_KINDS
 from pcrgn.sim.world import World, WorldConfig
 
@@ -55,8 +57,8 @@ class EvalConfig:
     agent_options: dict[str, object] = field(default_factory=dict)
     """Fields of the agent's config to set (`--agent-option name=value`), as text or values; kept
     as the results file records them (`agents.recorded_options`)."""
-    robot: str = "free-hand"
-    """free-hand (the floating hand) | moma (MOMA's lift and Kinova arm): the World's robot_kind."""
+    robot: str = DEFAULT_ROBOT
+    """moma (MOMA's lift and Kinova arm, the default) | free-hand (the floating hand): the World's robot_kind."""
 
     def __post_init__(self) -> None:
         check_choice(self.robot, ROBOT_KINDS, "robot")
@@ -180,8 +182,22 @@ def run_episode(
         "requests": log.requests,
         "max_penetration_m": world.max_penetration_m,
         **arm_times(world),
+        "arm_motions": [arm_motion_record(m) for m in world.arm_motions],
+        "arm_refusals": list(world.refused_motions),
         "trajectory": [[round(x, 3), round(y, 3)] for x, y in log.trajectory],
         "trajectory_t": [round(t, 2) for t in log.trajectory_times],
+    }
+
+
+def arm_motion_record(motion: ArmMotion) -> dict:
+    """One executed arm motion for the results file: what asked, when (s), its robot time (s),
+    whether it was planned (False: one straight joint-space segment) and its deepest contact (m)."""
+    return {
+        "what": motion.what,
+        "t": round(motion.started, 3),
+        "duration": round(motion.duration, 3),
+        "planned": motion.planned,
+        "penetration_m": motion.max_penetration_m,
     }
 
 

@@ -33,6 +33,12 @@ CAMERAS = ("head", "hand")
 """The robot's RGB-D cameras: the pan-tilt head's and the one on the gripper."""
 
 
+DEFAULT_ROBOT = "moma"
+"""The benchmark's robot unless told otherwise (`pcrgn eval`, `demo`, `serve`, `scene show`,
+`pcrgn.evaluate`): MOMA's. A bare `WorldConfig` still builds the free hand, the simulator's
+lighter default for unit work."""
+
+
 @dataclass(frozen=True)
 class RobotConfig:
     """Geometry and limits of the robot."""

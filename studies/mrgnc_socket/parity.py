@@ -26,7 +26,10 @@ from pcrgn.sim.world import World, WorldConfig
 def compare(agent: str, pairs: list[tuple[int, int]], world: World, track: str = "easy") -> dict:
     """Run `agent` on `pairs` both ways; per episode its totals and the fields that differ."""
     started = time.perf_counter()
-    local = [run_episode(EvalConfig(agent, track, clock="sim"), *pair, world) for pair in pairs]
+    local = [
+        run_episode(EvalConfig(agent, track, clock="sim", robot=world.config.robot_kind), *pair, world)
+        for pair in pairs
+    ]
     local_seconds = time.perf_counter() - started
     started = time.perf_counter()
     served = loopback(lambda port: [drive(make_agent(agent), port=port) for _ in pairs], pairs, world, track)

@@ -37,7 +37,7 @@ class _RecordingAgent(PcrgnAgent):
 def study_episode(world: World, scene_seed: int, episode_seed: int, top: int) -> dict | None:
     """PCRGN's episode and its top `top` candidates executed one by one; None if it never grasped."""
     agent = _RecordingAgent()
-    config = EvalConfig(agent="pcrgn", track="easy", rules="physical", clock="sim")
+    config = EvalConfig(agent="pcrgn", track="easy", rules="physical", clock="sim", robot=world.config.robot_kind)
     record = run_episode(config, scene_seed, episode_seed, world=world, agent=agent)
     if getattr(agent, "last_grasps", None) is None or len(agent.last_grasps[1]) == 0:
         return None
