@@ -152,8 +152,8 @@ def _arm_stand(
     client: Client, costmap: CostMap, accept: np.ndarray, target: np.ndarray, candidates: GraspSet, order: np.ndarray
 ) -> tuple[tuple[float, float, float] | None, int]:
     """Where to stand with the arm, facing the target, and the grasp to take from there: of the
-    nearest reachable cell in `accept` and one cell in each of STAND_SECTORS bearings around the
-    target (the one nearest STAND_DISTANCE from it), the stand whose best grasp the arm can take
+    nearest reachable cell in `accept` and one free cell in each of STAND_SECTORS bearings around
+    the target (the one nearest STAND_DISTANCE from it), the stand whose best grasp the arm can take
     (in `order`, best first; `_spread` over those approaching from the stand's side) ranks
     first in `order`; the nearest stand on a tie. When none can take any, the nearest stand and the
     best grasp (which the referee will refuse, with its reason); (None, -1) when no cell is reachable."""
@@ -166,7 +166,7 @@ def _arm_stand(
     bearing = np.arctan2(ys - target[1], xs - target[0])
     gap = np.abs(np.hypot(xs - target[0], ys - target[1]) - STAND_DISTANCE)
     for sector in range(STAND_SECTORS):
-        inside = accept & (np.floor((bearing + np.pi) / (2 * np.pi) * STAND_SECTORS) == sector)
+        inside = accept & ~costmap.inflated & (np.floor((bearing + np.pi) / (2 * np.pi) * STAND_SECTORS) == sector)
         if inside.any():
             cell = np.unravel_index(np.argmin(np.where(inside, gap, np.inf)), gap.shape)
             stands.append((float(xs[cell]), float(ys[cell])))
