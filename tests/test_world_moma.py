@@ -11,6 +11,7 @@ import pytest
 from pcrgn.geometry.camera import Intrinsics
 from pcrgn.sim.arm.ik import rotation_angle
 from pcrgn.sim.arm.planning import MotionRefused
+from pcrgn.sim.arm.requests import STOP_SHORT
 from pcrgn.sim.planner import UnreachableGoal
 from pcrgn.sim.robot import ReachError, base_pose
 from pcrgn.sim.world import World, WorldConfig
@@ -254,4 +255,4 @@ def test_the_base_stops_short_where_the_folded_arm_would_meet_furniture(moma: Wo
     heading = np.array([np.cos(goal[2]), np.sin(goal[2])])
     short = float(np.dot(goal[:2] - stopped[:2], heading))
     assert moma.max_penetration_m == 0.0 and stopped[2] == pytest.approx(goal[2])
-    assert 0.0 < short <= 0.08 + 1e-9 and np.allclose(stopped[:2] + short * heading, goal[:2])
+    assert 0.0 < short <= max(STOP_SHORT) + 1e-9 and np.allclose(stopped[:2] + short * heading, goal[:2])

@@ -44,9 +44,12 @@ PLACE_CLEARANCE = 0.005
 """The lowered object's bottom stays this far above the table when the fingers open (m)."""
 PLACE_SETTLE_SECONDS = 0.3
 """The fingers open and the object settles this long before the hand withdraws (s)."""
-STOP_SHORT = (0.0, 0.02, 0.04, 0.06, 0.08)
+STOP_SHORT = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10)
 """How far (m) the base may stop short of a drive's goal, along its heading, to keep the folded arm
-off the furniture in front."""
+off the furniture in front..."""
+STOP_TURNS = (0.0, 0.15, -0.15, 0.3, -0.3)
+"""...and how far (rad) it may turn from the goal's heading, tried after every STOP_SHORT at the
+heading asked for (the shoulder sticks out on one side)."""
 PLACE_YAWS = tuple(np.deg2rad(d) for d in (0, 45, -45, 90, -90, 135, -135, 180))
 """Turns of a held object about the vertical that a placement tries, in order, until the arm reaches."""
 
@@ -144,20 +147,25 @@ class ArmRequests:
             self._trail = [np.array(q, dtype=float)] if at_rest else [*self._trail, np.array(q, dtype=float)]
 
     def _short_of_contact(self, goal: np.ndarray, costmap: CostMap) -> np.ndarray:
-        """The drive's goal (x, y, yaw), moved back along its heading by the first of STOP_SHORT that
-        leaves the folded arm clear of the house (its shoulder sticks out past the cost map's robot
-        radius) on a free cell; the goal itself when none does."""
-        here = self._base.copy()
+        """The drive's goal (x, y, yaw), moved back along its heading by one of STOP_SHORT and turned by
+        one of STOP_TURNS, the first that leaves the folded arm clear of the house (its shoulder
+        sticks out past the cost map's robot radius) on a free cell; where none does, the one where
+        the arm goes least deep (the episode records that depth)."""
+        here, best, deepest = self._base.copy(), goal, np.inf
         try:
-            for back in STOP_SHORT:
-                stop = goal - back * np.array([np.cos(goal[2]), np.sin(goal[2]), 0.0])
-                if back and not costmap.is_free(stop[:2]):
-                    continue
-                self._base = stop
-                self._sync()
-                if self._arm.resting_penetration(self._arm.config.rest) == 0.0:
-                    return stop
-            return goal
+            for turn in STOP_TURNS:
+                for back in STOP_SHORT:
+                    stop = goal - back * np.array([np.cos(goal[2]), np.sin(goal[2]), 0.0]) + [0.0, 0.0, turn]
+                    if back and not costmap.is_free(stop[:2]):
+                        continue
+                    self._base = stop
+                    self._sync()
+                    depth = self._arm.resting_penetration(self._arm.config.rest)
+                    if depth == 0.0:
+                        return stop
+                    if depth < deepest:
+                        best, deepest = stop, depth
+            return best
         finally:
             self._base = here
             self._sync()
