@@ -17,7 +17,8 @@ nearer hides the target from there).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import contextlib
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -28,6 +29,7 @@ from pcrgn.agents.reach import takeable
 from pcrgn.agents.shipped_weights import grasp_detector_weights, segmenter_weights
 from pcrgn.bench.protocol import Client
 from pcrgn.geometry.frame import Frame
+from pcrgn.geometry.grasps import GraspSet
 from pcrgn.grasp.detector import (
     SUBMITTED,
     GraspDetector,
@@ -53,9 +55,12 @@ from pcrgn.search.viewpoints import (
     TARGET_RADIUS,
     hand_view_poses,
 )
-from pcrgn.sim.navigation import cell_centres, closest_pose, facing
+from pcrgn.sim.navigation import cell_centres, closest_pose, facing, near_point
 from pcrgn.sim.planner import UnreachableGoal
 from pcrgn.sim.robot import ReachError, aim_head, base_pose, grasps_within_reach
+
+SAME_STAND = 0.15
+"""Base positions closer than this (m) are one stand (a drive may stop a little short of its goal)."""
 
 
 @dataclass
@@ -123,6 +128,7 @@ class PcrgnAgent(Agent):
         super().reset(task)
         self.rng = np.random.default_rng([self.config.seed, task.scene_seed, task.episode_seed])
         self.rejected: set[int] = set()
+        self.stands: list[tuple[float, float, float]] = []  # where the hand views of the target were taken
         """Keys of map objects a close look did not confirm."""
 
     # ----- the state machine ------------------------------------------------------------------
@@ -175,6 +181,9 @@ class PcrgnAgent(Agent):
         one they looked at (only a learned segmenter's sightings are weighed), they look again at
         that one."""
         views = self._hand_views(target.centroid)
+        self.stands = [self.client.base_pose()]
+        if self.client.robot_kind != "free-hand" and len(views.points) < self.config.arm_views:
+            views = self._views_from_second_stand(target, views)
         elsewhere = _best_sighting(views.sightings, target.centroid, self.config.same_sighting, self.config.recentre)
         if elsewhere is not None:
             views = self._hand_views(elsewhere)
@@ -208,18 +217,19 @@ class PcrgnAgent(Agent):
             )
             order = physical_order(grasps, scores, observed_surface(request), support, reachable)
             if arm:
-                feasible = takeable(self.client, grasps, order, 1)
+                feasible = self._takeable_from_best_stand(grasps, order, 1)
                 order = feasible if len(feasible) else order
             return self.client.submit_grasps(grasps[order[:1]])
         if arm:  # only what the arm can take from here counts: the best of those
-            feasible = takeable(self.client, grasps, np.arange(len(grasps)), SUBMITTED)
+            feasible = self._takeable_from_best_stand(grasps, np.arange(len(grasps)), SUBMITTED)
             if len(feasible):
                 grasps, scores = grasps[feasible], scores[feasible]
         return self.client.submit_grasps(choose_submission(grasps, scores))
 
     def place(self) -> bool:
         """Drive to a goal-room table and request placement."""
-        self.client.stow_hand()
+        with contextlib.suppress(ReachError):  # refused, the arm stays out: the first drive stows it or is refused
+            self.client.stow_hand()
         room = self.rooms[self.task.goal_room]
         entered = 0
         for _ in range(self.config.place_tries):
@@ -341,6 +351,63 @@ class PcrgnAgent(Agent):
             others = masked_cloud(frame, near & ~mask)
             views.scene.append(others[np.linalg.norm(others - centre, axis=1) < SCENE_RADIUS])
         return views
+
+    def _views_from_second_stand(self, target: ObservedObject, first: HandViews) -> HandViews:
+        """With the arm: drive to a second stand round the target (`_second_stand`) and add its hand
+        views to `first`'s; the grasp is then taken from there. `first` alone where there is none."""
+        stand = self._second_stand(target.centroid)
+        if stand is None:
+            return first
+        try:
+            self.client.move_to(*stand)
+        except UnreachableGoal:
+            return first
+        self.stands.append(self.client.base_pose())
+        self.client.look(*aim_head(self.client.base_pose(), target.centroid, self.client.robot))
+        self._observe("head")  # the map's cloud of the target gains this side too
+        more = self._hand_views(target.centroid)
+        return HandViews(*(getattr(first, f.name) + getattr(more, f.name) for f in fields(HandViews)))
+
+    def _takeable_from_best_stand(self, grasps: GraspSet, order: np.ndarray, wanted: int) -> np.ndarray:
+        """`takeable` from whichever of the stands the views were taken from (`self.stands`) the arm
+        can take the best-ranked grasp of `order`, the robot left standing there; from here alone
+        where there was one stand, or the best grasp can be taken from here."""
+        feasible = takeable(self.client, grasps, order, wanted)
+        here = self.client.base_pose()
+        others = [s for s in self.stands if np.hypot(s[0] - here[0], s[1] - here[1]) > SAME_STAND]
+        if not others or (len(feasible) and feasible[0] == order[0]):
+            return feasible
+
+        def rank(found: np.ndarray) -> int:
+            return int(np.flatnonzero(order == found[0])[0]) if len(found) else len(order)
+
+        best, best_stand = feasible, here
+        for stand in others:
+            try:
+                self.client.move_to(*stand)
+            except UnreachableGoal:
+                continue
+            there = takeable(self.client, grasps, order, wanted)
+            if rank(there) < rank(best):
+                best, best_stand = there, self.client.base_pose()
+        if best_stand != self.client.base_pose():
+            self.client.move_to(*best_stand)
+        return best
+
+    def _second_stand(self, centre: np.ndarray) -> tuple[float, float, float] | None:
+        """The free cell nearest by path within the arrival margins of `centre` whose bearing from it
+        is at least `second_stand_turn` from the robot's now, facing it; None where there is none."""
+        xs, ys = cell_centres(self.costmap)
+        x, y = self._xy()
+        bearing = np.arctan2(ys - centre[1], xs - centre[0])
+        turned = np.abs(np.angle(np.exp(1j * (bearing - np.arctan2(y - centre[1], x - centre[0])))))
+        radius = self.client.rules.search_radius
+        for margin in (self.config.physical_margin, self.config.arrival_margin):
+            accept = near_point(self.costmap, centre, radius - margin) & (turned >= self.config.second_stand_turn)
+            goal = closest_pose(self.costmap, (x, y), accept)
+            if goal is not None:
+                return goal[0], goal[1], facing(goal, centre)
+        return None
 
     def _sightings(
         self, frame: Frame, detections: list[Detection], valid: np.ndarray, centre: np.ndarray

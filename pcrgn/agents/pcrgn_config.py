@@ -57,6 +57,11 @@ class PcrgnConfig:
     """...those whose centroids lie this close together are one object..."""
     recentre: float = bounded(0.1, 0.0, unit="m")
     """...and the grasp moves to another one only if it lies this far from the first."""
+    arm_views: int = bounded(3, 0, len(viewpoints.HAND_VIEWS))
+    """With the arm, when fewer hand views than this could be taken, it takes them again from a second
+    stand around the target and fuses both (the arm cannot reach round to the far side)..."""
+    second_stand_turn: float = bounded(1.0, 0.0, 3.1416, unit="rad")
+    """...at least this far round the target from the first stand, as seen from the target."""
     cluster: bool = True
     """Fuse only each detection's dominant cluster into the object map (`Perception`)."""
     seed: int = bounded(0, 0)
