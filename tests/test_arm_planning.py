@@ -12,6 +12,8 @@ from pcrgn.sim.arm.collision import CollisionChecker
 from pcrgn.sim.arm.kinematics import ArmConfig, hand_pose
 from pcrgn.sim.arm.model import arm_world
 from pcrgn.sim.arm.planning import (
+    JIGGLE_DEPTH,
+    JIGGLE_RADIUS,
     MotionRefused,
     PlannerSettings,
     farthest_in_sight,
@@ -127,6 +129,26 @@ def test_a_goal_or_start_in_a_box_is_refused_with_the_reason(blocked) -> None:
         plan_motion(checker, CONFIG, inside, LOW)
     assert refusal.value.reason == "start in collision"
     assert np.array_equal(world.data.qpos, before)
+
+
+def test_a_start_in_shallow_contact_is_moved_out_of_it_first(blocked) -> None:
+    _, checker = blocked
+    inside = (LOW + HIGH) / 2
+    free, touching = 0.0, 1.0  # fractions of the way from LOW into the box
+    for _ in range(30):
+        middle = (free + touching) / 2
+        if checker.in_collision(LOW + middle * (inside - LOW)):
+            touching = middle
+        else:
+            free = middle
+    start = LOW + touching * (inside - LOW)
+    assert 0.0 < checker.max_penetration(start) <= JIGGLE_DEPTH
+    plan = plan_motion(checker, CONFIG, start, HIGH)
+    assert np.array_equal(plan.waypoints[0], start) and np.array_equal(plan.waypoints[-1], HIGH)
+    assert not checker.in_collision(plan.waypoints[1])  # the escape: out of the contact at once
+    assert np.abs(plan.waypoints[1] - start).max() <= JIGGLE_RADIUS
+    step = motion_resolution(checker, PlannerSettings().resolution)
+    assert all(segment_free(checker, a, b, step) for a, b in zip(plan.waypoints[1:-1], plan.waypoints[2:]))
 
 
 def test_bad_joint_vectors_raise_before_anything_moves(blocked) -> None:

@@ -150,7 +150,7 @@ def test_grasp_feasibility_needs_both_poses_and_the_approach(at_table: tuple[Wor
     sugar_box = 15  # on that table, 0.75 m out; 4 cm thick across the fingers
     assert world.scene.house.objects[sugar_box].category == "sugar_box"
     deep = _top_down_grasp(world, sugar_box, 0.08)  # the palm reaches into the box
-    assert world.grasp_feasible(deep) == (False, "grasp pose: collision")
+    assert world.grasp_feasible(deep) == (False, "approach: collision")  # on the way down, short of the grasp
     assert world.grasp_feasible(deep, target_object=sugar_box) == (True, "")
     with pytest.raises(ValueError, match="not a rotation matrix"):  # validated as the free hand's
         world.execute_grasp(np.zeros((1, 17)))

@@ -212,12 +212,13 @@ class Episode:
     @_request
     def grasp_refusals(self, grasps: GraspSet | np.ndarray, frame: str = "world") -> list[str]:
         """Why the robot cannot take each grasp from where it stands ("" where it can), as MoveIt's
-        IK and planning scene would tell it; nothing moves, and no robot time passes. At most
+        IK and planning scene would tell it; under the physical rules, whether executing it would be
+        refused (its plans too). Nothing moves, and no robot time passes. At most
         `MAX_CHECKED_GRASPS` grasps a request."""
         grasps = self._to_world(grasps, frame)
         if len(grasps) > MAX_CHECKED_GRASPS:
             raise ValueError(f"at most {MAX_CHECKED_GRASPS} grasps a check, got {len(grasps)}")
-        return self.world.grasp_refusals(grasps.hand_poses())
+        return self.world.grasp_refusals(grasps.hand_poses(), executed=self.rules.physical)
 
     def _arm(self, request: str) -> World:
         """The world, when its robot has joints; ValueError naming `request` with the free hand."""

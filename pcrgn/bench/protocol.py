@@ -135,7 +135,8 @@ class Client(Protocol):
     def grasp_refusals(self, grasps: GraspSet | np.ndarray, frame: str = "world") -> list[str]:
         """Why the robot cannot take each grasp (at most 50, in the "world", "head" or "hand" frame)
         from where it stands, "" where it can: the arm's IK at the pre-grasp and grasp and a free
-        approach (the free hand: its reach envelope). Nothing moves; no robot time passes."""
+        approach (the free hand: its reach envelope); under the physical rules also the plans that
+        executing it needs, so "" means it will not be refused. Nothing moves; no robot time passes."""
 
     def declare_arrival(self) -> bool:
         """Say the robot is at the target: True when within the search radius."""

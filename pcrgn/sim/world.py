@@ -369,16 +369,17 @@ class World(ArmRequests):
         self.clock.advance(reach_seconds + outcome.seconds + self.config.times.grasp_close, "grasp")
         return outcome
 
-    def grasp_refusals(self, hand_poses: np.ndarray) -> list[str]:
+    def grasp_refusals(self, hand_poses: np.ndarray, executed: bool = False) -> list[str]:
         """Why the robot cannot take each grasp (its (N, 4, 4) world hand poses) from where it stands,
         "" where it can; nothing moves. The free hand: its reach envelope at the pre-grasp, grasp and
         lift (`check_grasp_reach`). The MOMA arm: `grasp_feasible`, the object the grasp closes on
-        (`_object_at`) not counted as an obstacle, as when the grasp is executed."""
+        (`_object_at`) not counted as an obstacle, as when the grasp is executed; with `executed`
+        (the physical rules) its plans too, so that "" means `execute_grasp` will not refuse it."""
         reasons = []
         for pose in np.asarray(hand_poses, dtype=float).reshape(-1, 4, 4):
             pose = rigid_pose("grasp hand pose", pose)
             if self._arm is not None:
-                reasons.append(self.grasp_feasible(pose, self._object_at(pose[:3, 3]))[1])
+                reasons.append(self.grasp_feasible(pose, self._object_at(pose[:3, 3]), executed)[1])
                 continue
             try:
                 check_grasp_reach(self._base_matrix(), pose, self.config.robot)
@@ -387,14 +388,16 @@ class World(ArmRequests):
                 reasons.append(str(refusal))
         return reasons
 
-    def grasp_refusals_from(self, stand: tuple[float, float, float], hand_poses: np.ndarray) -> list[str]:
+    def grasp_refusals_from(
+        self, stand: tuple[float, float, float], hand_poses: np.ndarray, executed: bool = False
+    ) -> list[str]:
         """`grasp_refusals` as if the base stood at `stand` (x, y, yaw): the base is put there for
         the check and back after, so nothing changes (the oracle's choice of where to stand)."""
         here = self._base.copy()
         self._base = finite_array("stand", stand)
         self._sync()
         try:
-            return self.grasp_refusals(hand_poses)
+            return self.grasp_refusals(hand_poses, executed)
         finally:
             self._base = here
             self._sync()
@@ -463,6 +466,12 @@ class World(ArmRequests):
 
     def _free_table_spot(self, index: int, room: str | None):
         """The nearest table surface in reach and the free spot on it closest to the base."""
+        surface, spots = self._free_table_spots(index, room, self._base[:2])
+        return surface, spots[0]
+
+    def _free_table_spots(self, index: int, room: str | None, near: np.ndarray):
+        """The nearest table surface in reach (SEARCH_RADIUS of the base, 2-D) with room for object
+        `index`, and its free spots for it, those closest to `near` (x, y) first."""
         base_xy = self._base[:2]
         tables = []
         for surface in self.house.support_surfaces():
@@ -498,5 +507,5 @@ class World(ArmRequests):
                     free &= np.linalg.norm(grid - position[:2], axis=1) > radius + other_radius + 0.03
             if free.any():
                 candidates = grid[free]
-                return surface, candidates[np.argmin(np.linalg.norm(candidates - base_xy, axis=1))]
+                return surface, candidates[np.argsort(np.linalg.norm(candidates - near, axis=1), kind="stable")]
         raise PlacementError("every table in reach is full")

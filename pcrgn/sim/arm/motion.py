@@ -16,6 +16,7 @@ A held object is attached to the motion checks (`carry`).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import mujoco
@@ -175,9 +176,10 @@ class SceneArm:
         """The deepest contact (m) of the arm at `q` where it stands now (after the base drove)."""
         return self.checker().max_penetration(q)
 
-    def approach_free(self, q_pregrasp: np.ndarray, q_grasp: np.ndarray, target_object: int | None) -> bool:
-        """Whether the straight joint-space approach from the pre-grasp to the grasp is collision-free,
-        checked at the planner's resolution (a detour is no approach along the axis, so nothing is
-        planned). Both ends are IK solutions, already collision-free."""
+    def approach_free(self, path: np.ndarray, target_object: int | None) -> bool:
+        """Whether a grasp's approach, the joint `path` from its pre-grasp to its grasp (IK solutions
+        along the approach axis), is collision-free segment by segment at the planner's resolution,
+        `target_object` not counted (a detour is no approach along the axis, so nothing is planned)."""
         checker = self.solver(target_object)[0]
-        return segment_free(checker, q_pregrasp, q_grasp, motion_resolution(checker, self.planner.resolution))
+        step = motion_resolution(checker, self.planner.resolution)
+        return all(segment_free(checker, a, b, step) for a, b in itertools.pairwise(path))

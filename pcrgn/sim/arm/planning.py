@@ -40,6 +40,11 @@ REFUSALS = (
     "retraced path collides",
 )
 """Why a motion is refused, in the order they are tested."""
+JIGGLE_DEPTH = 0.005
+"""A start in contact no deeper than this (m; physics leaves the arm touching what it just let go) is
+first moved out of it to a free state nearby, as MoveIt's FixStartStateCollision adapter does..."""
+JIGGLE_RADIUS, JIGGLE_ROUNDS, JIGGLE_SAMPLES = 0.05, 5, 20
+"""...sampled up to this far on each joint (rad; m for the lift), in rounds of growing radius."""
 Simplify = Literal["shortcut", "max", "bspline", "none"]
 SIMPLIFY: tuple[str, ...] = ("shortcut", "max", "bspline", "none")
 SHORTCUT_ROUNDS = 2
@@ -104,7 +109,8 @@ class MotionPlan:
     """A collision-checked joint path from start to goal and its timed trajectory."""
 
     waypoints: np.ndarray
-    """(K, 7) joint vectors; every straight segment between them was checked."""
+    """(K, 7) joint vectors; every straight segment between them was checked (but the first, where a
+    start in shallow contact was first moved out of it: `JIGGLE_DEPTH`)."""
     trajectory: Trajectory
     planned: bool
     """False when the straight segment start -> goal was free and used as is."""
@@ -160,12 +166,20 @@ def plan_motion(
     began = time.perf_counter()
     start = check_joint_vector(start, config, "start", LIMIT_SLACK)
     goal = check_joint_vector(goal, config, "goal")
+    escape = None
     for name, q in (("start", start), ("goal", goal)):
         if checker.in_collision(q):
             contact = checker.contacts(q)[0]
-            raise MotionRefused(
-                f"{name} in collision", f"{contact.arm} meets {contact.other} ({1000 * contact.depth:.1f} mm deep)"
-            )
+            shallow = name == "start" and contact.depth <= JIGGLE_DEPTH
+            escape = _free_nearby(checker, config, q, settings.seed) if shallow else None
+            if escape is None:
+                raise MotionRefused(
+                    f"{name} in collision", f"{contact.arm} meets {contact.other} ({1000 * contact.depth:.1f} mm deep)"
+                )
+    if escape is not None:  # out of the shallow contact first, as MoveIt's FixStartStateCollision does
+        plan = plan_motion(checker, config, escape, goal, settings)
+        waypoints = np.array([start, *plan.waypoints])
+        return MotionPlan(waypoints, time_path(waypoints, config), True, plan.planned_length, _since(began))
     step = motion_resolution(checker, settings.resolution)
     if segment_free(checker, start, goal, step):
         waypoints = np.array([start, goal])
@@ -182,6 +196,19 @@ def plan_motion(
                 waypoints, trajectory = _faster_of(waypoints, trajectory, shortcut, config)
             return MotionPlan(waypoints, trajectory, True, planned_length, _since(began))
     raise MotionRefused("no plan within budget", f"RRT-Connect found no path in {settings.budget:g} s")
+
+
+def _free_nearby(checker: CollisionChecker, config: ArmConfig, q: np.ndarray, seed: int) -> np.ndarray | None:
+    """A collision-free joint vector near `q`, which is in contact: seeded samples at growing
+    distances up to JIGGLE_RADIUS on every joint (m for the lift), the nearest free one first
+    found; None when none is free."""
+    rng = np.random.default_rng(seed)
+    for radius in np.linspace(JIGGLE_RADIUS / JIGGLE_ROUNDS, JIGGLE_RADIUS, JIGGLE_ROUNDS):
+        for _ in range(JIGGLE_SAMPLES):
+            nearby = np.clip(q + rng.uniform(-radius, radius, size=q.shape), config.lower, config.upper)
+            if not checker.in_collision(nearby):
+                return nearby
+    return None
 
 
 def plan_along(

@@ -9,6 +9,7 @@ the held object, `_sync`, `_base_matrix`, `_free_table_spot`) and are called onl
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from collections.abc import Iterator
 
 import mujoco
@@ -44,12 +45,36 @@ PLACE_CLEARANCE = 0.005
 """The lowered object's bottom stays this far above the table when the fingers open (m)."""
 PLACE_SETTLE_SECONDS = 0.3
 """The fingers open and the object settles this long before the hand withdraws (s)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspPlans:
+    """What executing a grasp plans before anything moves: the motion to its pre-grasp, the lift
+    from the grasp (the target no obstacle), and the IK seconds they took."""
+
+    pregrasp: MotionPlan
+    lift: MotionPlan
+    ik_seconds: float
+
+
 STOP_SHORT = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10)
 """How far (m) the base may stop short of a drive's goal, along its heading, to keep the folded arm
 off the furniture in front..."""
 STOP_TURNS = (0.0, 0.15, -0.15, 0.3, -0.3)
 """...and how far (rad) it may turn from the goal's heading, tried after every STOP_SHORT at the
 heading asked for (the shoulder sticks out on one side)."""
+APPROACH_STEPS = 5
+"""IK poses along a grasp's 10 cm approach after its pre-grasp, the grasp the last: the hand follows
+the approach axis within about a centimetre, where one joint-space segment could bow into the target."""
+APPROACH_JOINT_STEP = 0.5
+"""The most any joint may turn between two of those poses (rad): more, and IK has flipped the arm."""
+REST_BUDGET = 6.0
+"""Seconds the last try of a plan back to rest may search (`_plan_to_rest`)."""
+PLACE_AHEAD = 0.45
+"""The arm places nearest a point this far (m) in front of the base centre, where it reaches down
+most easily (its shoulder is 0.31 m in front), rather than nearest the base."""
+PLACE_SPOTS, PLACE_SPOT_SPACING = 4, 0.08
+"""The free table spots a placement tries at most, at least this far apart (m), before it is refused."""
 PLACE_YAWS = tuple(np.deg2rad(d) for d in (0, 45, -45, 90, -90, 135, -135, 180))
 """Turns of a held object about the vertical that a placement tries, in order, until the arm reaches."""
 
@@ -80,38 +105,71 @@ class ArmRequests:
             return False, str(refusal)
         return True, ""
 
-    def grasp_feasible(self, hand_pose: np.ndarray, target_object: int | None = None) -> tuple[bool, str]:
+    def grasp_feasible(
+        self, hand_pose: np.ndarray, target_object: int | None = None, executed: bool = False
+    ) -> tuple[bool, str]:
         """Whether the arm can take the grasp whose hand pose (world) is `hand_pose` from where the
         robot stands: IK at its pre-grasp and at the grasp (GRASP_MOTION), and a collision-free
         straight approach between them. `target_object` (an object index), which the fingers reach
         around, is not counted as an obstacle at the grasp and on the approach (it is at the
-        pre-grasp). The reason when not; nothing moves."""
+        pre-grasp). With `executed` (the physical rules), also what `execute_grasp` plans before
+        anything moves: IK at the lift, a plan to the pre-grasp and a plan of the lift. The reason
+        when not; nothing moves."""
         self._require_arm("grasp_feasible")
+        pose = rigid_pose("grasp hand pose", hand_pose)
         try:
-            self._grasp_joints(rigid_pose("grasp hand pose", hand_pose), target_object)
+            if executed:
+                self._grasp_plans(pose, target_object)
+            else:
+                self._grasp_joints(pose, target_object)
         except ReachError as refusal:
             return False, str(refusal)
         return True, ""
 
-    def _grasp_joints(self, hand_pose: np.ndarray, target_object: int | None) -> tuple[np.ndarray, np.ndarray, float]:
-        """(pre-grasp joints, grasp joints, IK seconds) of the grasp at world `hand_pose`, or ReachError
-        naming the pose or the approach (`grasp_feasible`)."""
+    def _grasp_plans(self, target: np.ndarray, target_object: int | None) -> tuple[np.ndarray, GraspPlans]:
+        """(the approach's joint path, and the plans) of executing the grasp at world hand pose
+        `target`: `_grasp_joints`, IK at the lift and the planned lift, and the plan from the joints
+        now to the pre-grasp; ReachError naming what failed."""
+        arm = self._arm
+        approach, ik_seconds = self._grasp_joints(target, target_object)
+        q_pregrasp, q_grasp = approach[0], approach[-1]
+        lift = invert_pose(self._base_matrix()) @ target
+        lift[2, 3] += GRASP_MOTION[2][1][1]
+        lifted = arm.solve(lift, q_grasp, target_object)
+        if lifted.q is None:
+            raise ReachError(f"lift pose: {lifted.reason}")
+        try:  # the fingers around the target: it is no obstacle, and it is not carried yet
+            lift_plan = plan_motion(arm.solver(target_object)[0], arm.config, q_grasp, lifted.q, arm.planner)
+        except ReachError as refusal:
+            raise ReachError(f"lift: {refusal}") from None
+        pregrasp_plan = arm.plan(self._arm_q, q_pregrasp)
+        return approach, GraspPlans(pregrasp_plan, lift_plan, ik_seconds + lifted.seconds)
+
+    def _grasp_joints(self, hand_pose: np.ndarray, target_object: int | None) -> tuple[np.ndarray, float]:
+        """(the approach's joint path, IK seconds) of the grasp at world `hand_pose`: IK at its
+        pre-grasp, then at APPROACH_STEPS poses along the approach axis down to the grasp, each from
+        the one before, so that the hand moves along the axis; or ReachError naming the pose or the
+        approach (`grasp_feasible`). The path runs from the pre-grasp (row 0) to the grasp (last)."""
         arm = self._arm
         grasp = invert_pose(self._base_matrix()) @ hand_pose
-        (_, (pregrasp_offset, _)), (_, (grasp_offset, _)) = GRASP_MOTION[:2]
-        q, solutions, seconds = self._arm_q, [], 0.0
-        for name, offset, ignored in (("pre-grasp", pregrasp_offset, None), ("grasp", grasp_offset, target_object)):
+        pregrasp_offset = GRASP_MOTION[0][1][0]
+        q, path, seconds = self._arm_q, [], 0.0
+        for step in range(APPROACH_STEPS + 1):
             pose = grasp.copy()
-            pose[:3, 3] += offset * grasp[:3, 0]
-            result = arm.solve(pose, q, ignored)
+            pose[:3, 3] += pregrasp_offset * (1 - step / APPROACH_STEPS) * grasp[:3, 0]
+            result = arm.solve(pose, q, None if step == 0 else target_object)
             seconds += result.seconds
+            name = "pre-grasp pose" if step == 0 else "grasp pose" if step == APPROACH_STEPS else "approach"
             if result.q is None:
-                raise ReachError(f"{name} pose: {result.reason}")
+                raise ReachError(f"{name}: {result.reason}")
+            if step and np.abs(result.q - q).max() > APPROACH_JOINT_STEP:
+                raise ReachError("approach: the arm cannot follow the approach axis without turning over")
             q = result.q
-            solutions.append(q)
-        if not arm.approach_free(*solutions, target_object):
+            path.append(q)
+        path = np.array(path)
+        if not arm.approach_free(path, target_object):
             raise ReachError("approach: the straight approach collides")
-        return solutions[0], solutions[1], seconds
+        return path, seconds
 
     def _require_arm(self, what: str) -> SceneArm:
         """The MOMA arm; ValueError naming `what` when this world has the free hand."""
@@ -131,14 +189,17 @@ class ArmRequests:
     def _plan_to_rest(self) -> MotionPlan:
         """A plan from the current joints to rest; where the planner finds none within its budget,
         the path the arm came by since it last rested (`_trail`), retraced and checked again (the
-        held object or a moved one may block it now); else the planner's refusal."""
+        held object or a moved one may block it now: a lifted object retraced down to where it lay
+        meets its table); else a plan with REST_BUDGET and another seed, or its refusal."""
         arm = self._arm
         try:
             return arm.plan(self._arm_q, arm.config.rest)
         except MotionRefused:
-            if len(self._trail) < 2:
-                raise
-            return arm.retrace(np.array([self._arm_q, *reversed(self._trail)]))
+            if len(self._trail) >= 2:
+                with contextlib.suppress(MotionRefused):
+                    return arm.retrace(np.array([self._arm_q, *reversed(self._trail)]))
+            longer = dataclasses.replace(arm.planner, budget=REST_BUDGET, seed=arm.planner.seed + 1)
+            return arm.plan(self._arm_q, arm.config.rest, longer)
 
     def _extend_trail(self, *joints: np.ndarray) -> None:
         """The arm went through `joints` (from where it was): the path back to rest grows; at rest it restarts."""
@@ -206,25 +267,16 @@ class ArmRequests:
         and the retreat to rest (kept at the lift when no plan is found)."""
         arm = self._arm
         target_object = self._object_at(target[:3, 3])
-        q_pregrasp, q_grasp, ik_seconds = self._grasp_joints(target, target_object)
-        lift = invert_pose(self._base_matrix()) @ target
-        lift[2, 3] += GRASP_MOTION[2][1][1]
-        lifted = arm.solve(lift, q_grasp, target_object)
-        if lifted.q is None:
-            raise ReachError(f"lift pose: {lifted.reason}")
-        try:  # the fingers around the target: it is no obstacle, and it is not carried yet
-            lift_plan = plan_motion(arm.solver(target_object)[0], arm.config, q_grasp, lifted.q, arm.planner)
-        except ReachError as refusal:
-            raise ReachError(f"lift: {refusal}") from None
-        pregrasp_plan = arm.plan(self._arm_q, q_pregrasp)
-        self._execute_plan(pregrasp_plan, "grasp:pre-grasp", ik_seconds + lifted.seconds)
+        approach_path, plans = self._grasp_plans(target, target_object)
+        lift_plan = plans.lift
+        self._execute_plan(plans.pregrasp, "grasp:pre-grasp", plans.ik_seconds)
 
         arm.open_fingers(min(GRIPPER_MAX_WIDTH, width + 0.02))
         mujoco.mj_forward(self.scene.model, self.scene.data)
         handled = -1 if target_object is None else int(self.scene.object_bodies[target_object])
         tracker = ServoTracker(self.scene, arm, handled)
         heights = object_heights(self.scene)
-        approach = tracker.move(q_pregrasp, q_grasp)
+        approach = tracker.follow(approach_path)
         closing = tracker.close()
         rise = tracker.track(lift_plan.trajectory)
         seconds = approach + closing + rise + tracker.hold(HOLD_SECONDS)
@@ -236,7 +288,7 @@ class ArmRequests:
         ]
         self.max_penetration_m = max(self.max_penetration_m, tracker.max_penetration_m)
         self._arm_q = tracker.joints()
-        self._extend_trail(q_grasp, *lift_plan.waypoints[1:], self._arm_q)
+        self._extend_trail(*approach_path[1:], *lift_plan.waypoints[1:], self._arm_q)
         if outcome.lifted:
             self._take_hold(outcome.object_index)
         else:
@@ -266,8 +318,9 @@ class ArmRequests:
         (ReachError / PlacementError before anything moves), then lowered, released and withdrawn by
         the physics, and the arm stowed (`_retreat`)."""
         arm, scene, index = self._arm, self.scene, self.held
-        surface, spot = self._free_table_spot(index, room)
-        q_above, q_down, q_withdrawn, ik_seconds, plan = self._place_joints(index, surface.height, spot)
+        heading = np.array([np.cos(self._base[2]), np.sin(self._base[2])])
+        surface, spots = self._free_table_spots(index, room, self._base[:2] + PLACE_AHEAD * heading)
+        q_above, q_down, q_withdrawn, ik_seconds, plan = self._first_placeable(index, surface.height, spots)
         self._execute_plan(plan, "place:over", ik_seconds)
         tracker = ServoTracker(scene, arm, int(scene.object_bodies[index]))
         self.held, self._held_offset = None, None  # from here the fingers hold it, then the table
@@ -287,6 +340,24 @@ class ArmRequests:
         self._retreat()
         position = self.object_position(index)
         return Placement(index, surface.furniture_index, tuple(float(v) for v in position), seconds)
+
+    def _first_placeable(
+        self, index: int, height: float, spots: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, MotionPlan]:
+        """`_place_joints` at the first of up to PLACE_SPOTS of `spots` (best first), each at least
+        PLACE_SPOT_SPACING from those tried, that the arm can place at; else the last ReachError."""
+        tried: list[np.ndarray] = []
+        for spot in spots:
+            if len(tried) == PLACE_SPOTS:
+                break
+            if any(np.linalg.norm(spot - other) < PLACE_SPOT_SPACING for other in tried):
+                continue
+            tried.append(spot)
+            try:
+                return self._place_joints(index, height, spot)
+            except ReachError as refusal:
+                last = refusal
+        raise last
 
     def _place_joints(
         self, index: int, height: float, spot: np.ndarray

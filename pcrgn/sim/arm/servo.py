@@ -36,7 +36,11 @@ class ServoTracker:
 
     def move(self, start: np.ndarray, goal: np.ndarray) -> float:
         """Track the straight joint-space segment start -> goal, timed at the arm's limits; seconds."""
-        return self.track(time_path(np.array([start, goal]), self.arm.config))
+        return self.follow(np.array([start, goal]))
+
+    def follow(self, path: np.ndarray) -> float:
+        """Track the joint-space polyline `path` (waypoints in rows), timed at the arm's limits; seconds."""
+        return self.track(time_path(np.asarray(path, dtype=float), self.arm.config))
 
     def track(self, trajectory: Trajectory) -> float:
         """Command the servos along `trajectory` at every physics step until its end; seconds."""
