@@ -11,6 +11,8 @@ grasps the arm can take from each, and stands where it can take the best.
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from pcrgn.agents.base import Agent
@@ -22,12 +24,14 @@ from pcrgn.grasp.antipodal import antipodal_grasps
 from pcrgn.grasp.physical import physical_order
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.navigation import cell_centres, closest_pose, facing, near_point, near_rectangle
-from pcrgn.sim.robot import base_pose, grasps_within_reach
+from pcrgn.sim.robot import ReachError, base_pose, grasps_within_reach
 
 MARGIN = 0.1
 """Stay this far inside the scoring radii (m): the grid is 5 cm and the target may settle."""
 PHYSICAL_REACH = 0.8
 """Under physical rules or with MOMA's arm, stand this close (2-D) so the arm can reach the grasp (m)."""
+ARM_PLACE_REACH = 0.5
+"""With MOMA's arm under physical rules, stand this close (2-D, m) to the goal table to place."""
 STAND_SECTORS = 8
 """With MOMA's arm, the bearings around the target in which a stand is tried besides the nearest."""
 STAND_DISTANCE = 0.65
@@ -118,9 +122,12 @@ class OracleAgent(Agent):
         truth = client.privileged
         x, y, _ = client.base_pose()
         tables = [p.footprint for p in truth.house.furniture if p.category == "table" and p.room == self.task.goal_room]
+        reach = client.rules.place_radius - MARGIN
+        if client.rules.physical and client.robot_kind != "free-hand":
+            reach = ARM_PLACE_REACH  # the arm sets the object down for real
         accept = np.zeros(costmap.shape, dtype=bool)
         for rect in tables:
-            accept |= near_rectangle(costmap, rect, client.rules.place_radius - MARGIN)
+            accept |= near_rectangle(costmap, rect, reach)
         goal = closest_pose(costmap, (x, y), accept)
         if goal is None:
             return
@@ -130,7 +137,8 @@ class OracleAgent(Agent):
             goal[1],
             facing(goal, ((nearest_table[0] + nearest_table[2]) / 2, (nearest_table[1] + nearest_table[3]) / 2)),
         )
-        client.request_place()
+        with contextlib.suppress(ReachError):  # the arm found no spot it reaches: the episode ends unplaced
+            client.request_place()
 
 
 def _within_reach(costmap: CostMap, target: np.ndarray) -> np.ndarray:

@@ -59,6 +59,8 @@ from pcrgn.sim.navigation import cell_centres, closest_pose, facing, near_point
 from pcrgn.sim.planner import UnreachableGoal
 from pcrgn.sim.robot import ReachError, aim_head, base_pose, grasps_within_reach
 
+ARM_PLACE_DISTANCE = 0.5
+"""With the arm under the physical rules, stop this close (2-D, m) to the goal table's points."""
 SAME_STAND = 0.15
 """Base positions closer than this (m) are one stand (a drive may stop a little short of its goal)."""
 
@@ -247,12 +249,31 @@ class PcrgnAgent(Agent):
                     if seen is None:
                         self.rejected.add(table.key)
                         continue
-                    if not self.segmenter.needs_ground_truth and not self._within(seen, self.config.place_distance):
+                    if not self.segmenter.needs_ground_truth and not self._within(seen, self._place_distance()):
                         self._go_near_table(seen, room)  # the close look's table, not the far view's
-                    return self.client.request_place()
+                    placed = self._request_place()
+                    if placed is not None:
+                        return placed
+                    self.rejected.add(table.key)  # the arm could not set it down there
+                    continue
             self._enter(room, explore=entered)
             entered += 1
-        return self.client.request_place()
+        return bool(self._request_place())
+
+    def _request_place(self) -> bool | None:
+        """The scored placement; None where the arm refused it before anything moved (physical rules:
+        no spot on the table in its reach), so that another table or stand can be tried."""
+        try:
+            return self.client.request_place()
+        except ReachError:
+            return None
+
+    def _place_distance(self) -> float:
+        """How close (2-D) to the goal table to stop: the arm sets the object down for real under the
+        physical rules, and reaches only so far."""
+        if self.client.rules.physical and self.client.robot_kind != "free-hand":
+            return min(self.config.place_distance, ARM_PLACE_DISTANCE)
+        return self.config.place_distance
 
     # ----- perception -------------------------------------------------------------------------
     def _segmenter_for(self, client: Client) -> Segmenter:
@@ -475,7 +496,7 @@ class PcrgnAgent(Agent):
         stop beside them on the wall's other side was 2.5 m from the table (val episodes)."""
         xs, ys = cell_centres(self.costmap)
         gap, _ = cKDTree(points[::5, :2]).query(np.stack([xs.ravel(), ys.ravel()], axis=1))
-        accept = gap.reshape(xs.shape) < self.config.place_distance
+        accept = gap.reshape(xs.shape) < self._place_distance()
         if not self.segmenter.needs_ground_truth:
             accept &= self._cells_inside(xs, ys, room)
         goal = closest_pose(self.costmap, self._xy(), accept)
