@@ -44,8 +44,8 @@ class CollisionChecker:
     `qpos_index` holds the qpos addresses of the lift and joints 1-6. `ignore` names geoms, or
     bodies whose geoms, that never count (the grasp's target while the fingers close on it).
     `carried` names a free body held in the hand: it keeps its pose relative to the hand frame
-    at construction, counts as part of the arm, and its contacts with the gripper (the grip
-    itself) do not count."""
+    at construction, counts as part of the arm, and its contacts with the gripper and the link it
+    sits on (the grip itself: a long object held can rest against the wrist) do not count."""
 
     def __init__(
         self,
@@ -64,7 +64,8 @@ class CollisionChecker:
         self.joints = np.array([_joint_at(model, int(a)) for a in self.qpos_index])
         self.hand_site = model.site(HAND_SITE).id
         arm_bodies = _subtree(model, int(model.jnt_bodyid[self.joints[0]]))
-        gripper_bodies = _subtree(model, int(model.site_bodyid[self.hand_site]))
+        hand_body = int(model.site_bodyid[self.hand_site])
+        gripper_bodies = _subtree(model, int(model.body_parentid[hand_body]))  # link 6 and the hand on it
         self.carried_body = _body_id(model, carried) if carried is not None else -1
         self.carried_qpos = _free_joint_qpos(model, self.carried_body) if carried is not None else -1
         collidable = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
@@ -145,7 +146,7 @@ class CollisionChecker:
 
     def _counted(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(geom1, geom2, dist) of the contacts found that count: every pair MuJoCo reports in the
-        checker's copy holds an arm geom; the grip (carried object against the gripper) is dropped."""
+        checker's copy holds an arm geom; the grip (carried object against the gripper or link 6) is dropped."""
         contacts = self.data.contact[: self.data.ncon]
         g1, g2, dist = contacts.geom1.copy(), contacts.geom2.copy(), contacts.dist.copy()
         if self.carried_body >= 0:
