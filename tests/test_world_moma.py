@@ -256,3 +256,17 @@ def test_the_base_stops_short_where_the_folded_arm_would_meet_furniture(moma: Wo
     short = float(np.dot(goal[:2] - stopped[:2], heading))
     assert moma.max_penetration_m == 0.0 and stopped[2] == pytest.approx(goal[2])
     assert 0.0 < short <= max(STOP_SHORT) + 1e-9 and np.allclose(stopped[:2] + short * heading, goal[:2])
+
+
+def test_a_checked_grasp_is_executed_with_the_plans_the_check_found(moma: World, monkeypatch) -> None:
+    """The planner's budget is wall time: what a check found must be what the execution uses."""
+    moma.reset(0, 0)
+    made = []
+    monkeypatch.setattr(moma, "_plan_grasp", lambda target, index: made.append(index) or ("approach", "plans"))
+    pose = np.eye(4)
+    assert moma._grasp_plans(pose, 3) == moma._grasp_plans(pose.copy(), 3) == ("approach", "plans")
+    assert made == [3]  # planned once, kept for the same pose from the same state
+    moma._grasp_plans(pose, None)
+    moma.set_arm_joints(moma.arm_joints() + np.array([0.1, 0, 0, 0, 0, 0, 0]))  # the lift rose: plans are stale
+    moma._grasp_plans(pose, 3)
+    assert made == [3, None, 3]

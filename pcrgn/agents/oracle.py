@@ -32,6 +32,9 @@ PHYSICAL_REACH = 0.8
 """Under physical rules or with MOMA's arm, stand this close (2-D) so the arm can reach the grasp (m)."""
 ARM_PLACE_REACH = 0.5
 """With MOMA's arm under physical rules, stand this close (2-D, m) to the goal table to place."""
+ARM_STAND_REACHES = (PHYSICAL_REACH, 1.0, 1.2)
+"""With MOMA's arm, the distances (2-D, m) within which stands are searched, in turn, until one
+lets the arm take a grasp (a target far over a table or in a corner has no free floor nearer)."""
 STAND_SECTORS = 8
 """With MOMA's arm, the bearings around the target in which a stand is tried besides the nearest."""
 STAND_DISTANCE = 0.65
@@ -105,7 +108,13 @@ class OracleAgent(Agent):
             order = np.argsort(-scores, kind="stable")
         order = order[scores[order] > 0]
         target = truth.target_pose()[:3, 3]
-        stand, best = _arm_stand(client, costmap, accept & _within_reach(costmap, target), target, candidates, order)
+        stand, best, feasible = None, -1, False
+        for reach in ARM_STAND_REACHES:  # nearest first; farther where nothing near lets the arm take a grasp
+            stand, best, feasible = _arm_stand(
+                client, costmap, accept & _within_reach(costmap, target, reach), target, candidates, order
+            )
+            if feasible:
+                break
         if stand is None:  # no cell within the arm's reach: the nearest that counts as arrived
             nearest = closest_pose(costmap, client.base_pose()[:2], accept)
             if nearest is None:
@@ -141,9 +150,9 @@ class OracleAgent(Agent):
             client.request_place()
 
 
-def _within_reach(costmap: CostMap, target: np.ndarray) -> np.ndarray:
-    """Cells within PHYSICAL_REACH (2-D) of the target, from where the arm can reach it."""
-    return near_point(costmap, np.array([*target[:2], 0.0]), PHYSICAL_REACH)
+def _within_reach(costmap: CostMap, target: np.ndarray, reach: float = PHYSICAL_REACH) -> np.ndarray:
+    """Cells within `reach` (2-D) of the target, from where the arm can reach it."""
+    return near_point(costmap, np.array([*target[:2], 0.0]), reach)
 
 
 def _spread(ranked: np.ndarray, most: int = STAND_CHECKS) -> np.ndarray:
@@ -158,18 +167,19 @@ def _spread(ranked: np.ndarray, most: int = STAND_CHECKS) -> np.ndarray:
 
 def _arm_stand(
     client: Client, costmap: CostMap, accept: np.ndarray, target: np.ndarray, candidates: GraspSet, order: np.ndarray
-) -> tuple[tuple[float, float, float] | None, int]:
-    """Where to stand with the arm, facing the target, and the grasp to take from there: of the
+) -> tuple[tuple[float, float, float] | None, int, bool]:
+    """Where to stand with the arm, facing the target, the grasp to take from there, and whether the
+    arm can take it: of the
     nearest reachable cell in `accept` and one free cell in each of STAND_SECTORS bearings around
     the target (the one nearest STAND_DISTANCE from it), the stand whose best grasp the arm can take
     (in `order`, best first; `_spread` over those approaching from the stand's side) ranks
     first in `order`; the nearest stand on a tie. When none can take any, the nearest stand and the
-    best grasp (which the referee will refuse, with its reason); (None, -1) when no cell is reachable."""
+    best grasp (which the referee will refuse, with its reason); (None, -1, False) when no cell is reachable."""
     x, y, _ = client.base_pose()
     xs, ys = cell_centres(costmap)
     nearest = closest_pose(costmap, (x, y), accept)
     if nearest is None:
-        return None, -1
+        return None, -1, False
     stands = [nearest[:2]]
     bearing = np.arctan2(ys - target[1], xs - target[0])
     gap = np.abs(np.hypot(xs - target[0], ys - target[1]) - STAND_DISTANCE)
@@ -197,4 +207,4 @@ def _arm_stand(
                 break
         if best_rank == 0:
             break
-    return choice
+    return (*choice, best_rank < len(order))

@@ -124,6 +124,8 @@ class World(ArmRequests):
             self._arm_q = self._arm.config.rest.copy()
             self._trail = [self._arm_q.copy()]
             """The joints the arm passed through since it last rested (`ArmRequests._plan_to_rest`)."""
+            self._checked_grasps: dict = {}
+            """The grasp plans found from the arm's and base's state now (`ArmRequests._grasp_plans`)."""
             self._arm.open_fingers()
         self.arm_motions: list[ArmMotion] = []
         """The arm motions executed this episode (MOMA only), in order."""

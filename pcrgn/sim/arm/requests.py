@@ -129,7 +129,18 @@ class ArmRequests:
     def _grasp_plans(self, target: np.ndarray, target_object: int | None) -> tuple[np.ndarray, GraspPlans]:
         """(the approach's joint path, and the plans) of executing the grasp at world hand pose
         `target`: `_grasp_joints`, IK at the lift and the planned lift, and the plan from the joints
-        now to the pre-grasp; ReachError naming what failed."""
+        now to the pre-grasp; ReachError naming what failed. The planner's budget is wall time, so
+        what a check found is kept for the execution from the same state (`_checked_grasps`)."""
+        state = (self._arm_q.tobytes(), self._base.tobytes())
+        if self._checked_grasps.get("state") != state:  # the arm or the base moved: plans from before are stale
+            self._checked_grasps = {"state": state}
+        key = (target.tobytes(), target_object)
+        if key not in self._checked_grasps:
+            self._checked_grasps[key] = self._plan_grasp(target, target_object)
+        return self._checked_grasps[key]
+
+    def _plan_grasp(self, target: np.ndarray, target_object: int | None) -> tuple[np.ndarray, GraspPlans]:
+        """`_grasp_plans`, computed."""
         arm = self._arm
         approach, ik_seconds = self._grasp_joints(target, target_object)
         q_pregrasp, q_grasp = approach[0], approach[-1]
