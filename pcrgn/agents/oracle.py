@@ -16,6 +16,7 @@ import contextlib
 import numpy as np
 
 from pcrgn.agents.base import Agent
+from pcrgn.agents.reach import takeable
 from pcrgn.bench.protocol import Client, PrivilegedView
 from pcrgn.geometry.grasp_quality import ObjectModelPoints, grasp_scores
 from pcrgn.geometry.grasps import GraspSet
@@ -35,6 +36,9 @@ ARM_PLACE_REACH = 0.5
 ARM_STAND_REACHES = (PHYSICAL_REACH, 1.0, 1.2)
 """With MOMA's arm, the distances (2-D, m) within which stands are searched, in turn, until one
 lets the arm take a grasp (a target far over a table or in a corner has no free floor nearer)."""
+EXECUTION_CHECKS = 10
+"""Under the physical rules, the most grasps from the chosen one on whose execution (its plans) the
+arm is asked at the chosen stand."""
 STAND_SECTORS = 8
 """With MOMA's arm, the bearings around the target in which a stand is tried besides the nearest."""
 STAND_DISTANCE = 0.65
@@ -123,6 +127,10 @@ class OracleAgent(Agent):
         client.move_to(*stand)
         if not client.declare_arrival():
             return
+        if client.rules.physical:  # executed: the first from `best` on whose plans the arm agrees
+            ranked = order[np.flatnonzero(order == best)[0] :] if best in order else order
+            executable = takeable(client, candidates, ranked, 1, most=EXECUTION_CHECKS)
+            best = int(executable[0]) if len(executable) else best
         if client.submit_grasps(candidates[[best]]) > 0:
             self._place(client, costmap)
 

@@ -38,8 +38,7 @@ class EpisodePrivilegedView:
         return self._episode.world.scene.object_models[self._episode.target_index]
 
     def grasp_refusals_from(self, stand: tuple[float, float, float], grasps: GraspSet) -> list[str]:
-        episode = self._episode
-        return episode.world.grasp_refusals_from(stand, grasps.hand_poses(), executed=episode.rules.physical)
+        return self._episode.world.grasp_refusals_from(stand, grasps.hand_poses())
 
 
 class EpisodeClient:

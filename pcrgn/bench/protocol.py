@@ -46,7 +46,8 @@ class PrivilegedView(Protocol):
     def target_model(self) -> ObjectModel: ...
 
     def grasp_refusals_from(self, stand: tuple[float, float, float], grasps: GraspSet) -> list[str]:
-        """`Client.grasp_refusals` (world frame) as if the base stood at `stand` (x, y, yaw)."""
+        """`Client.grasp_refusals` (world frame) as if the base stood at `stand` (x, y, yaw), with IK
+        and the approach only: no plans, so that many stands can be tried."""
 
 
 class Client(Protocol):
