@@ -183,9 +183,10 @@ class PcrgnAgent(Agent):
         one they looked at (only a learned segmenter's sightings are weighed), they look again at
         that one."""
         views = self._hand_views(target.centroid)
-        self.stands = [self.client.base_pose()]
-        if self.client.robot_kind != "free-hand" and len(views.points) < self.config.arm_views:
-            views = self._views_from_second_stand(target, views)
+        if self.client.robot_kind != "free-hand":
+            self.stands = [self.client.base_pose()]
+            if len(views.points) < self.config.arm_views:
+                views = self._views_from_second_stand(target, views)
         elsewhere = _best_sighting(views.sightings, target.centroid, self.config.same_sighting, self.config.recentre)
         if elsewhere is not None:
             views = self._hand_views(elsewhere)

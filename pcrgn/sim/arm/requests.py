@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import itertools
 from collections.abc import Iterator
 
 import mujoco
@@ -75,6 +76,9 @@ PLACE_AHEAD = 0.45
 most easily (its shoulder is 0.31 m in front), rather than nearest the base."""
 PLACE_SPOTS, PLACE_SPOT_SPACING = 4, 0.08
 """The free table spots a placement tries at most, at least this far apart (m), before it is refused."""
+PLACE_DROPS = (0.0, 0.01, 0.02, 0.03)
+"""Heights (m) above PLACE_CLEARANCE a placement lets go from, lowest first, tried until the fingers
+can open without meeting the table."""
 PLACE_YAWS = tuple(np.deg2rad(d) for d in (0, 45, -45, 90, -90, 135, -135, 180))
 """Turns of a held object about the vertical that a placement tries, in order, until the arm reaches."""
 
@@ -331,7 +335,7 @@ class ArmRequests:
         arm, scene, index = self._arm, self.scene, self.held
         heading = np.array([np.cos(self._base[2]), np.sin(self._base[2])])
         surface, spots = self._free_table_spots(index, room, self._base[:2] + PLACE_AHEAD * heading)
-        q_above, q_down, q_withdrawn, ik_seconds, plan = self._first_placeable(index, surface.height, spots)
+        q_above, q_down, withdrawal, ik_seconds, plan = self._first_placeable(index, surface.height, spots)
         self._execute_plan(plan, "place:over", ik_seconds)
         tracker = ServoTracker(scene, arm, int(scene.object_bodies[index]))
         self.held, self._held_offset = None, None  # from here the fingers hold it, then the table
@@ -339,13 +343,13 @@ class ArmRequests:
         arm.carry(None)
         scene.data.ctrl[arm.finger_actuators] = GRIPPER_MAX_WIDTH / 2
         seconds += tracker.hold(PLACE_SETTLE_SECONDS)
-        seconds += tracker.move(q_down, q_withdrawn)
+        seconds += tracker.follow(withdrawal)
         self.arm_motions.append(
             ArmMotion("place:lower", self.clock.now, 0.0, 0.0, seconds, False, tracker.max_penetration_m)
         )
         self.max_penetration_m = max(self.max_penetration_m, tracker.max_penetration_m)
         self._arm_q = tracker.joints()
-        self._extend_trail(q_down, q_withdrawn, self._arm_q)
+        self._extend_trail(q_down, *withdrawal[1:], self._arm_q)
         self._sync()
         self.clock.advance(seconds, "place")
         self._retreat()
@@ -370,11 +374,50 @@ class ArmRequests:
                 last = refusal
         raise last
 
+    def _opened_fingers_collide(self, q: np.ndarray, index: int) -> bool:
+        """Whether the arm at `q` with its fingers opened wide, as a placement releases object `index`
+        (not counted), touches anything: a tilted hand's opening fingers can reach down into the table."""
+        with self._fingers_opened():
+            return self._arm.solver(index)[0].in_collision(q)
+
+    def _withdrawal(self, down: np.ndarray, q_down: np.ndarray, index: int) -> tuple[np.ndarray | str, float]:
+        """(the joint path of the open hand backing out of a placement along its approach axis, from
+        `q_down`, or the reason it cannot; IK seconds): IK at WITHDRAW_STEPS poses along the axis,
+        each segment checked with the fingers open and the placed object `index` not counted."""
+        arm, path, seconds = self._arm, [q_down], 0.0
+        checker = arm.solver(index)[0]
+        step = motion_resolution(checker, arm.planner.resolution)
+        for k in range(1, APPROACH_STEPS + 1):
+            pose = down.copy()
+            pose[:3, 3] -= PREGRASP_DISTANCE * k / APPROACH_STEPS * down[:3, 0]
+            solved = arm.solve(pose, path[-1], index)
+            seconds += solved.seconds
+            if solved.q is None:
+                return f"withdrawn: {solved.reason}", seconds
+            if np.abs(solved.q - path[-1]).max() > APPROACH_JOINT_STEP:
+                return "withdrawn: the arm cannot back out along the approach axis", seconds
+            path.append(solved.q)
+        with self._fingers_opened():
+            if not all(segment_free(checker, a, b, step) for a, b in itertools.pairwise(path)):
+                return "withdrawal: the open fingers would meet the table", seconds
+        return np.array(path), seconds
+
+    @contextlib.contextmanager
+    def _fingers_opened(self) -> Iterator[None]:
+        """The world's fingers set wide open for the collision checks inside (the checker copies them)."""
+        arm = self._arm
+        held = self.scene.data.qpos[arm.finger_qpos].copy()
+        self.scene.data.qpos[arm.finger_qpos] = GRIPPER_MAX_WIDTH / 2
+        try:
+            yield
+        finally:
+            self.scene.data.qpos[arm.finger_qpos] = held
+
     def _place_joints(
         self, index: int, height: float, spot: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, MotionPlan]:
-        """(joints over the spot, joints with the object just above the table, joints with the hand
-        withdrawn from it along its approach, IK seconds, the plan over the spot from now) for the
+        """(joints over the spot, joints with the object just above the table, the joint path of the
+        open hand backing out along its approach (`_withdrawal`), IK seconds, the plan over the spot from now) for the
         held object `index` set down at `spot` on a surface at `height`; the first turn of
         `PLACE_YAWS` that IK, the straight lowering and the planner all accept, else ReachError
         with the last reason."""
@@ -384,8 +427,8 @@ class ArmRequests:
         bottom = float(self.scene.object_models[index].bottom_z)
         checker, step = arm.checker(), motion_resolution(arm.checker(), arm.planner.resolution)
         to_base, reason, ik_seconds = invert_pose(self._base_matrix()), "", 0.0
-        for yaw in PLACE_YAWS:
-            turn = make_pose(rotation_z(heading + yaw), [spot[0], spot[1], height - bottom + PLACE_CLEARANCE])
+        for drop, yaw in itertools.product(PLACE_DROPS, PLACE_YAWS):
+            turn = make_pose(rotation_z(heading + yaw), [spot[0], spot[1], height - bottom + PLACE_CLEARANCE + drop])
             down = to_base @ turn @ invert_pose(self._held_offset)
             above = down.copy()
             above[2, 3] += PLACE_HOVER
@@ -402,16 +445,17 @@ class ArmRequests:
             if not segment_free(checker, solved_above.q, solved_down.q, step):
                 reason = "lowering: the straight lowering collides"
                 continue
-            withdrawn = down.copy()
-            withdrawn[:3, 3] -= PREGRASP_DISTANCE * down[:3, 0]
-            solved_withdrawn = arm.solve(withdrawn, solved_down.q)
-            ik_seconds += solved_withdrawn.seconds
-            if solved_withdrawn.q is None:
-                reason = f"withdrawn: {solved_withdrawn.reason}"
+            if self._opened_fingers_collide(solved_down.q, index):
+                reason = "release: the opening fingers would meet the table"
+                continue
+            withdrawal, seconds = self._withdrawal(down, solved_down.q, index)
+            ik_seconds += seconds
+            if isinstance(withdrawal, str):
+                reason = withdrawal
                 continue
             try:
                 plan = arm.plan(self._arm_q, solved_above.q)
-                return solved_above.q, solved_down.q, solved_withdrawn.q, ik_seconds, plan
+                return solved_above.q, solved_down.q, withdrawal, ik_seconds, plan
             except ReachError as refusal:
                 reason = f"to the spot: {refusal}"
         raise ReachError(f"place at ({spot[0]:.2f}, {spot[1]:.2f}): {reason}")
