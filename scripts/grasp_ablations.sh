@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# The floating hand's figures (--robot free-hand); scripts/bench_moma.sh runs them with the arm.
 # The paper's two grasp claims, on the same data and the same budget (3,000 steps from scratch):
 # quality-graspness against plain graspness (labels), FPS on the segmented target against GSNet's
 # random sampling of the whole scene (input). Scored on the val pieces (with the paper's Figure 4
@@ -17,6 +18,6 @@ nets="learned@$runs/quality_target/best.pt,learned@$runs/plain_target/best.pt,le
 pcrgn grasp eval --data "$data" --split val --detectors "learned,$nets" --limit 121 \
   --out studies/grasp_ablation/pieces_val.json --picture benchmarks/report/grasp_ablation_val.png
 for run in quality_target plain_target quality_scene; do
-  pcrgn eval --agent pcrgn --track grasp --split test --clock sim --workers 1 \
+  pcrgn eval --robot free-hand --agent pcrgn --track grasp --split test --clock sim --workers 1 \
     --detector "learned@$runs/$run/best.pt" --out "studies/grasp_ablation/test/grasp_$run.json"
 done
