@@ -25,6 +25,7 @@ from pcrgn.grasp.antipodal import antipodal_grasps
 from pcrgn.grasp.physical import physical_order
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.navigation import cell_centres, closest_pose, facing, near_point, near_rectangle
+from pcrgn.sim.planner import path_distances
 from pcrgn.sim.robot import ReachError, base_pose, grasps_within_reach
 
 MARGIN = 0.1
@@ -112,10 +113,10 @@ class OracleAgent(Agent):
             order = np.argsort(-scores, kind="stable")
         order = order[scores[order] > 0]
         target = truth.target_pose()[:3, 3]
-        stand, best, feasible = None, -1, False
+        stand, best, feasible, tried = None, -1, False, set()
         for reach in ARM_STAND_REACHES:  # nearest first; farther where nothing near lets the arm take a grasp
             stand, best, feasible = _arm_stand(
-                client, costmap, accept & _within_reach(costmap, target, reach), target, candidates, order
+                client, costmap, accept & _within_reach(costmap, target, reach), target, candidates, order, tried
             )
             if feasible:
                 break
@@ -174,45 +175,50 @@ def _spread(ranked: np.ndarray, most: int = STAND_CHECKS) -> np.ndarray:
 
 
 def _arm_stand(
-    client: Client, costmap: CostMap, accept: np.ndarray, target: np.ndarray, candidates: GraspSet, order: np.ndarray
+    client: Client,
+    costmap: CostMap,
+    accept: np.ndarray,
+    target: np.ndarray,
+    candidates: GraspSet,
+    order: np.ndarray,
+    tried: set[tuple[float, float]],
 ) -> tuple[tuple[float, float, float] | None, int, bool]:
     """Where to stand with the arm, facing the target, the grasp to take from there, and whether the
-    arm can take it: of the
-    nearest reachable cell in `accept` and one free cell in each of STAND_SECTORS bearings around
-    the target (the one nearest STAND_DISTANCE from it), the stand whose best grasp the arm can take
-    (in `order`, best first; `_spread` over those approaching from the stand's side) ranks
-    first in `order`; the nearest stand on a tie. When none can take any, the nearest stand and the
-    best grasp (which the referee will refuse, with its reason); (None, -1, False) when no cell is reachable."""
+    arm can take it: of the nearest reachable cell in `accept` and one free cell in each of
+    STAND_SECTORS bearings around the target (the one nearest STAND_DISTANCE from it), the stand
+    whose best grasp the arm can take (in `order`, best first; `_spread` over those approaching from
+    the stand's side) ranks first in `order`; the nearest stand on a tie. Stands in `tried` (found
+    wanting by an earlier call) are skipped, and those checked here are added. When none can take
+    any, the nearest stand and the best grasp (which the referee will refuse, with its reason);
+    (None, -1, False) when no cell is reachable."""
     x, y, _ = client.base_pose()
     xs, ys = cell_centres(costmap)
     nearest = closest_pose(costmap, (x, y), accept)
     if nearest is None:
         return None, -1, False
-    stands = [nearest[:2]]
+    reachable = np.isfinite(path_distances(costmap, (x, y)))
+    stands = [costmap.world_to_cell(nearest)]
     bearing = np.arctan2(ys - target[1], xs - target[0])
     gap = np.abs(np.hypot(xs - target[0], ys - target[1]) - STAND_DISTANCE)
     for sector in range(STAND_SECTORS):
         inside = accept & ~costmap.inflated & (np.floor((bearing + np.pi) / (2 * np.pi) * STAND_SECTORS) == sector)
         if inside.any():
-            cell = np.unravel_index(np.argmin(np.where(inside, gap, np.inf)), gap.shape)
-            stands.append((float(xs[cell]), float(ys[cell])))
+            stands.append(np.unravel_index(np.argmin(np.where(inside, gap, np.inf)), gap.shape))
     approaches = candidates.rotations[:, :, 0]
     best_rank, choice = len(order), ((*nearest[:2], facing(nearest[:2], target)), int(order[0]))
-    for stand_xy in sorted(stands, key=lambda p: np.hypot(p[0] - x, p[1] - y)):
-        if closest_pose(costmap, (x, y), (xs == stand_xy[0]) & (ys == stand_xy[1])) is None:
-            continue  # not reachable from here
+    for cell in sorted(stands, key=lambda c: np.hypot(xs[c] - x, ys[c] - y)):
+        stand_xy = (float(xs[cell]), float(ys[cell]))
+        if not reachable[cell] or stand_xy in tried:
+            continue  # not reachable from here, or no better than when it was checked before
+        tried.add(stand_xy)
         stand = (*stand_xy, facing(stand_xy, target))
         towards = (target[:2] - np.asarray(stand_xy)) / max(np.linalg.norm(target[:2] - np.asarray(stand_xy)), 1e-9)
         sensible = _spread(order[(approaches[order, :2] @ towards >= -0.2) & (approaches[order, 2] <= 0.3)])
-        for start in range(0, len(sensible), 10):
-            batch = sensible[start : start + 10]
-            refusals = client.privileged.grasp_refusals_from(stand, candidates[batch])
-            taken = [k for k, refusal in zip(batch, refusals) if not refusal]
-            if taken:
-                rank = int(np.flatnonzero(order == taken[0])[0])
-                if rank < best_rank:
-                    best_rank, choice = rank, (stand, int(taken[0]))
-                break
+        taken = takeable(client, candidates, sensible, 1, most=len(sensible), stand=stand)
+        if len(taken):
+            rank = int(np.flatnonzero(order == taken[0])[0])
+            if rank < best_rank:
+                best_rank, choice = rank, (stand, int(taken[0]))
         if best_rank == 0:
             break
     return (*choice, best_rank < len(order))

@@ -19,14 +19,25 @@ MOST_CHECKED = 60
 """The most candidates checked for one submission; the rest are taken as refused."""
 
 
-def takeable(client: Client, grasps: GraspSet, order: np.ndarray, wanted: int, most: int = MOST_CHECKED) -> np.ndarray:
+def takeable(
+    client: Client,
+    grasps: GraspSet,
+    order: np.ndarray,
+    wanted: int,
+    most: int = MOST_CHECKED,
+    stand: tuple[float, float, float] | None = None,
+) -> np.ndarray:
     """The first `wanted` indices of `order` (indices of `grasps`, best first) whose grasp the
-    robot can take from where it stands, in that order; fewer when `most` checks find fewer."""
+    robot can take from where it stands, in that order; fewer when `most` checks find fewer. With
+    `stand` (x, y, yaw; privileged agents only), as if the base stood there."""
     order = np.asarray(order, dtype=int)[:most]
     kept: list[int] = []
     for start in range(0, len(order), BATCH):
         batch = order[start : start + BATCH]
-        refusals = client.grasp_refusals(grasps[batch])
+        if stand is None:
+            refusals = client.grasp_refusals(grasps[batch])
+        else:
+            refusals = client.privileged.grasp_refusals_from(stand, grasps[batch])
         kept += [int(index) for index, refusal in zip(batch, refusals) if not refusal]
         if len(kept) >= wanted:
             break
