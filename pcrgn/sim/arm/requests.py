@@ -165,25 +165,50 @@ class ArmRequests:
         pre-grasp, then at APPROACH_STEPS poses along the approach axis down to the grasp, each from
         the one before, so that the hand moves along the axis; or ReachError naming the pose or the
         approach (`grasp_feasible`). The path runs from the pre-grasp (row 0) to the grasp (last)."""
-        arm = self._arm
         grasp = invert_pose(self._base_matrix()) @ hand_pose
-        pregrasp_offset = GRASP_MOTION[0][1][0]
-        q, path, seconds = self._arm_q, [], 0.0
-        for step in range(APPROACH_STEPS + 1):
-            pose = grasp.copy()
-            pose[:3, 3] += pregrasp_offset * (1 - step / APPROACH_STEPS) * grasp[:3, 0]
-            result = arm.solve(pose, q, None if step == 0 else target_object)
+        offset = GRASP_MOTION[0][1][0]  # the pre-grasp's, along the approach
+        pregrasp, seconds = self._along_axis(grasp, self._arm_q, [offset], None, ["pre-grasp pose"], "")
+        steps = range(1, APPROACH_STEPS + 1)
+        path, more = self._along_axis(
+            grasp,
+            pregrasp[0],
+            [offset * (1 - k / APPROACH_STEPS) for k in steps],
+            target_object,
+            ["grasp pose" if k == APPROACH_STEPS else "approach" for k in steps],
+            "approach: the arm cannot follow the approach axis without turning over",
+        )
+        path = np.array([*pregrasp, *path])
+        if not self._arm.approach_free(path, target_object):
+            raise ReachError("approach: the straight approach collides")
+        return path, seconds + more
+
+    def _along_axis(
+        self,
+        pose: np.ndarray,
+        q: np.ndarray,
+        offsets: list[float],
+        ignored: int | None,
+        names: list[str],
+        turn_over: str,
+    ) -> tuple[list[np.ndarray], float]:
+        """(the joint vectors, IK seconds) with the hand at base-frame `pose` moved by each of `offsets`
+        (m) along its x axis, the approach, each solved from the one before (from `q` first), object
+        `ignored` not counted: the hand follows the axis. ReachError "name: reason" when IK fails at
+        a pose (its name in `names`), and `turn_over` when a joint turns by more than
+        APPROACH_JOINT_STEP between two of them (IK flipped the arm; not checked from `q` when
+        `turn_over` is empty)."""
+        path, seconds = [], 0.0
+        for offset, name in zip(offsets, names):
+            moved = pose.copy()
+            moved[:3, 3] += offset * pose[:3, 0]
+            result = self._arm.solve(moved, q, ignored)
             seconds += result.seconds
-            name = "pre-grasp pose" if step == 0 else "grasp pose" if step == APPROACH_STEPS else "approach"
             if result.q is None:
                 raise ReachError(f"{name}: {result.reason}")
-            if step and np.abs(result.q - q).max() > APPROACH_JOINT_STEP:
-                raise ReachError("approach: the arm cannot follow the approach axis without turning over")
+            if turn_over and np.abs(result.q - q).max() > APPROACH_JOINT_STEP:
+                raise ReachError(turn_over)
             q = result.q
             path.append(q)
-        path = np.array(path)
-        if not arm.approach_free(path, target_object):
-            raise ReachError("approach: the straight approach collides")
         return path, seconds
 
     def _require_arm(self, what: str) -> SceneArm:
@@ -380,27 +405,27 @@ class ArmRequests:
         with self._fingers_opened():
             return self._arm.solver(index)[0].in_collision(q)
 
-    def _withdrawal(self, down: np.ndarray, q_down: np.ndarray, index: int) -> tuple[np.ndarray | str, float]:
+    def _withdrawal(self, down: np.ndarray, q_down: np.ndarray, index: int) -> tuple[np.ndarray, float]:
         """(the joint path of the open hand backing out of a placement along its approach axis, from
-        `q_down`, or the reason it cannot; IK seconds): IK at WITHDRAW_STEPS poses along the axis,
-        each segment checked with the fingers open and the placed object `index` not counted."""
-        arm, path, seconds = self._arm, [q_down], 0.0
-        checker = arm.solver(index)[0]
-        step = motion_resolution(checker, arm.planner.resolution)
-        for k in range(1, APPROACH_STEPS + 1):
-            pose = down.copy()
-            pose[:3, 3] -= PREGRASP_DISTANCE * k / APPROACH_STEPS * down[:3, 0]
-            solved = arm.solve(pose, path[-1], index)
-            seconds += solved.seconds
-            if solved.q is None:
-                return f"withdrawn: {solved.reason}", seconds
-            if np.abs(solved.q - path[-1]).max() > APPROACH_JOINT_STEP:
-                return "withdrawn: the arm cannot back out along the approach axis", seconds
-            path.append(solved.q)
+        `q_down`; IK seconds): IK at APPROACH_STEPS poses along the axis (`_along_axis`), each
+        segment checked with the fingers open and the placed object `index` not counted; ReachError
+        with the reason where it cannot."""
+        steps = range(1, APPROACH_STEPS + 1)
+        path, seconds = self._along_axis(
+            down,
+            q_down,
+            [-PREGRASP_DISTANCE * k / APPROACH_STEPS for k in steps],
+            index,
+            ["withdrawn"] * APPROACH_STEPS,
+            "withdrawn: the arm cannot back out along the approach axis",
+        )
+        path = np.array([q_down, *path])
+        checker = self._arm.solver(index)[0]
+        step = motion_resolution(checker, self._arm.planner.resolution)
         with self._fingers_opened():
             if not all(segment_free(checker, a, b, step) for a, b in itertools.pairwise(path)):
-                return "withdrawal: the open fingers would meet the table", seconds
-        return np.array(path), seconds
+                raise ReachError("withdrawal: the open fingers would meet the table")
+        return path, seconds
 
     @contextlib.contextmanager
     def _fingers_opened(self) -> Iterator[None]:
@@ -448,11 +473,12 @@ class ArmRequests:
             if self._opened_fingers_collide(solved_down.q, index):
                 reason = "release: the opening fingers would meet the table"
                 continue
-            withdrawal, seconds = self._withdrawal(down, solved_down.q, index)
-            ik_seconds += seconds
-            if isinstance(withdrawal, str):
-                reason = withdrawal
+            try:
+                withdrawal, seconds = self._withdrawal(down, solved_down.q, index)
+            except ReachError as refusal:
+                reason = str(refusal)
                 continue
+            ik_seconds += seconds
             try:
                 plan = arm.plan(self._arm_q, solved_above.q)
                 return solved_above.q, solved_down.q, withdrawal, ik_seconds, plan
