@@ -156,6 +156,24 @@ def test_a_start_outside_the_limits_or_bad_tolerances_raise(ik: ArmIK) -> None:
         ik.solve(target, CONFIG.rest, position_tolerance=0.0)
 
 
+@pytest.mark.parametrize("method", ["dls", "mink"])
+def test_lift_top_keeps_the_solution_s_lift_below_it(world, method: str) -> None:
+    target = hand_pose(REACHED, CONFIG)  # reached with the lift at 0.2 m
+    result = ArmIK(world, IKSettings(method=method)).solve(target, CONFIG.rest, lift_top=0.1)
+    assert result.ok, result
+    assert result.q[0] <= 0.1 + 1e-12
+    assert np.linalg.norm(hand_pose(result.q, CONFIG)[:3, 3] - target[:3, 3]) <= GRASP_TOLERANCE[0]
+
+
+def test_a_pose_that_needs_the_lift_above_lift_top_fails_on_the_joint_limits(ik: ArmIK) -> None:
+    high = REACHED.copy()
+    high[0] = CONFIG.upper[0]
+    assert ik.solve(hand_pose(high, CONFIG), CONFIG.rest).ok
+    assert ik.solve(hand_pose(high, CONFIG), CONFIG.rest, lift_top=0.0).reason in ("joint limits", "out of reach")
+    with pytest.raises(ValueError, match="lift_top"):
+        ik.solve(hand_pose(REACHED, CONFIG), CONFIG.rest, lift_top=CONFIG.upper[0] + 0.1)
+
+
 def test_the_same_inputs_and_seed_give_the_same_q(world) -> None:
     far = np.array([0.13, 4.77, 1.12, 4.15, 4.65, 1.71, 4.97])  # the try from there fails: restarts decide
     target = hand_pose(far, CONFIG)

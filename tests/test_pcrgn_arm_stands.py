@@ -73,3 +73,20 @@ def test_the_second_stand_lies_round_the_target_within_the_arrival_margins() -> 
     within = client.rules.search_radius - agent.config.physical_margin
     assert np.hypot(np.hypot(x - TARGET[0], y - TARGET[1]), TARGET[2]) < within
     assert yaw == pytest.approx(np.arctan2(TARGET[1] - y, TARGET[0] - x))  # facing the target
+
+
+@pytest.mark.parametrize(
+    ("robot", "physical", "expected"),
+    [
+        ("moma", True, [(0.55, 0.4), (0.3, 0.4), (0.55, 0.0), (0.3, 0.0)]),
+        ("moma", False, [(0.55, 0.0), (0.3, 0.0)]),
+        ("free-hand", True, [(0.55, 0.0), (0.3, 0.0)]),
+        ("free-hand", False, [(0.3, 0.0)]),
+    ],
+)
+def test_stands_keep_the_folded_arm_clear_of_furniture_first_under_the_physical_rules(
+    robot, physical, expected
+) -> None:
+    client = _Client({})
+    client.robot_kind, client.rules = robot, Rules(name="physical" if physical else "mrgnc")
+    assert _agent(client)._stand_rules() == expected

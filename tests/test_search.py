@@ -260,6 +260,15 @@ def test_approach_pose_is_within_radius_and_shortest(point) -> None:
     assert d[cm.world_to_cell((x, y))] == pytest.approx(d[within & ~cm.inflated].min())
 
 
+def test_approach_pose_with_clearance_stands_that_far_from_every_obstacle() -> None:
+    cm, point = box_map(), (4.0, 3.0, 0.75)
+    near = approach_pose(cm, point, ROBOT, 1.5, 0.3)
+    clear = approach_pose(cm, point, ROBOT, 1.5, 0.3, clearance=0.5)
+    assert cm.clearance(near[:2]) < 0.5 <= cm.clearance(clear[:2])
+    assert math.hypot(math.hypot(clear[0] - point[0], clear[1] - point[1]), point[2]) < 1.5 - 0.3
+    assert approach_pose(cm, point, ROBOT, 1.5, 0.3, clearance=5.0) is None
+
+
 def test_approach_pose_none_when_unreachable() -> None:
     assert approach_pose(ring_map(), (4.0, 3.0, 0.75), ROBOT, 1.0, 0.3) is None
 

@@ -9,10 +9,12 @@ import pytest
 
 from pcrgn.bench.tasks import make_task
 from pcrgn.geometry.grasps import GraspSet
+from pcrgn.sim.arm.ik import rotation_angle
+from pcrgn.sim.arm.requests import _straight
 from pcrgn.sim.arm.servo import ServoTracker
 from pcrgn.sim.manipulation import CLOSE_SPEED, LIFTED_RISE
 from pcrgn.sim.navigation import closest_pose, facing, near_rectangle
-from pcrgn.sim.robot import GRIPPER_MAX_WIDTH, ReachError
+from pcrgn.sim.robot import GRASP_MOTION, GRIPPER_MAX_WIDTH, ReachError
 from pcrgn.sim.world import World, WorldConfig
 from studies.arm_lift.arm_lift import CAMERA, oracle_grasp, stand_by
 
@@ -52,6 +54,17 @@ def episode() -> dict:
     task, index = make_task(world.house, 0)
     assert stand_by(world, index)
     grasp = oracle_grasp(world, index)
+    lift = world._grasp_plans(grasp.hand_poses()[0], index)[1].lift  # what the execution will follow
+    checker = world._arm.checker()
+    lift_hands = []
+    for q in lift.trajectory.sample(lift.trajectory.times(0.05))[0]:
+        checker._pose(q)
+        lift_hands.append(
+            (
+                checker.data.site_xpos[checker.hand_site].copy(),
+                checker.data.site_xmat[checker.hand_site].reshape(3, 3).copy(),
+            )
+        )
     clock = world.clock.now
     outcome = world.execute_grasp(grasp)
     record = {
@@ -64,6 +77,8 @@ def episode() -> dict:
         "joints_after_grasp": world.arm_joints(),
         "penetration_after_grasp": world.max_penetration_m,
         "grip_depth": _grip_depth(world),
+        "lift": lift,
+        "lift_hands": lift_hands,
     }
     _drive_to_goal_table(world, task.goal_room)
     record["placement"] = world.place()
@@ -88,6 +103,23 @@ def test_the_grasps_time_holds_its_trajectories_and_the_bounded_closing(episode:
     moved = sum(motions[w].duration for w in ("grasp:pre-grasp", "grasp:approach", "grasp:lift", "stow_hand"))
     assert episode["grasp_seconds"] > moved + 0.5 * closing
     assert motions["grasp:approach"].duration > 0 and motions["grasp:lift"].duration > 0
+
+
+def test_the_lift_raises_the_hand_straight_up_15_cm_without_turning_it(episode: dict) -> None:
+    assert not episode["lift"].planned  # IK poses straight up, not a planned detour
+    (start, rotation), (end, _) = episode["lift_hands"][0], episode["lift_hands"][-1]
+    assert end[2] - start[2] == pytest.approx(GRASP_MOTION[2][1][1], abs=0.003)
+    for position, turned in episode["lift_hands"]:
+        assert np.linalg.norm(position[:2] - start[:2]) < 0.005
+        assert rotation_angle(turned, rotation) < 0.03
+
+
+def test_a_lift_path_straight_in_joint_space_is_one_segment() -> None:
+    line = np.linspace(np.zeros(7), np.arange(7.0), 5)
+    assert _straight(line)
+    bent = line.copy()
+    bent[2, 3] += 0.01
+    assert not _straight(bent)
 
 
 def test_nothing_but_the_target_is_penetrated(episode: dict) -> None:

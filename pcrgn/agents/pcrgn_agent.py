@@ -467,16 +467,29 @@ class PcrgnAgent(Agent):
         return bool(np.linalg.norm(points[:, :2] - np.array(self._xy()), axis=1).min() < distance)
 
     def _approach(self, target: ObservedObject) -> bool:
+        """Stop near the target, facing it, at the first of `_stand_rules` that some reachable cell meets."""
         radius = self.client.rules.search_radius
-        pose = None
-        if self.client.rules.physical or self.client.robot_kind != "free-hand":  # closer, so the arm reaches
-            pose = approach_pose(self.costmap, target.centroid, self._xy(), radius, self.config.physical_margin)
-        pose = pose or approach_pose(self.costmap, target.centroid, self._xy(), radius, self.config.arrival_margin)
-        if pose is None:
-            return False
-        self.client.move_to(*pose)
-        self._observe("head")
-        return True
+        for margin, clearance in self._stand_rules():
+            pose = approach_pose(self.costmap, target.centroid, self._xy(), radius, margin, clearance)
+            if pose is not None:
+                self.client.move_to(*pose)
+                self._observe("head")
+                return True
+        return False
+
+    def _stand_rules(self) -> list[tuple[float, float]]:
+        """(margin inside the search radius, clearance from obstacles) of the stands tried, in order:
+        the physical margin where the arm must reach or grasps are executed, then the arrival
+        margin; with the arm under the physical rules, both first with the folded arm kept out from
+        under furniture (`arm_stand_clearance`)."""
+        config = self.config
+        margins = [config.arrival_margin]
+        if self.client.rules.physical or self.client.robot_kind != "free-hand":
+            margins.insert(0, config.physical_margin)
+        rules = [(margin, 0.0) for margin in margins]
+        if self.client.rules.physical and self.client.robot_kind != "free-hand":
+            rules = [(margin, config.arm_stand_clearance) for margin in margins] + rules
+        return rules
 
     def _enter(self, room, explore: int = 0) -> None:
         """Drive into a room (its most open reachable spot, or another on a retry) and look around."""

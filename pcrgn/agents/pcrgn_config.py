@@ -35,6 +35,9 @@ class PcrgnConfig:
     """How far inside the search radius the robot stops when approaching the target."""
     physical_margin: float = bounded(viewpoints.PHYSICAL_MARGIN, 0.0, _RULES.search_radius, unit="m")
     """Under physical rules, how far inside the search radius it stops, when it can (the arm must reach)."""
+    arm_stand_clearance: float = bounded(0.4, 0.0, _RULES.search_radius, unit="m")
+    """With the arm under physical rules, it stops this far from furniture and walls when it can: the
+    folded arm reaches 0.35 m in front of the base centre, and beneath a table top it cannot rise."""
     search_reserve: float = bounded(60.0, 0.0, _RULES.kill_time, unit="s")
     """Time left on the clock at which the search stops and the best candidate seen is taken."""
     place_distance: float = bounded(1.1, 0.0, _RULES.place_radius, open_low=True, unit="m")

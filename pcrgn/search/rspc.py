@@ -129,17 +129,22 @@ def approach_pose(
     robot_xy: Sequence[float],
     radius: float = 1.5,
     margin: float = 0.3,
+    clearance: float = 0.0,
 ) -> Pose | None:
     """Once the target is seen: the reachable pose with the shortest path from ``robot_xy`` whose
     3-D distance (base on the floor, z = 0) to ``target_point`` is < ``radius - margin``, facing it.
 
     ``margin`` keeps the pose safely inside the arrival radius despite the target cloud's error.
-    None when no such pose is reachable.
+    ``clearance`` (m) keeps the base centre at least that far from every obstacle cell (an arm folded
+    in front of the base then stays out from under a table top). None when no such pose is reachable.
     """
     point = np.asarray(target_point, dtype=np.float64)
     if point.shape != (3,):
         raise ValueError(f"target_point must be (x, y, z), got shape {point.shape}")
-    xy = closest_pose(costmap, tuple(robot_xy), near_point(costmap, point, radius - margin))
+    accept = near_point(costmap, point, radius - margin)
+    if clearance > 0.0:
+        accept &= costmap.distance_field >= clearance
+    xy = closest_pose(costmap, tuple(robot_xy), accept)
     if xy is None:
         return None
     return xy[0], xy[1], facing(xy, point)

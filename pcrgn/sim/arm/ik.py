@@ -180,6 +180,8 @@ class ArmIK:
         self.configuration = mink.Configuration(model)
         self._jacobian = np.zeros((6, model.nv))
         self._regulariser = self.settings.damping**2 * np.eye(6)
+        self._upper = self.config.upper.copy()
+        """The upper joint limits of the solve in progress (`solve`'s lift_top)."""
         if self.settings.method == "mink":
             self.frame_task = mink.FrameTask(HAND_SITE, "site", position_cost=1.0, orientation_cost=1.0)
             posture_cost = np.zeros(model.nv)
@@ -201,17 +203,25 @@ class ArmIK:
         q_start: np.ndarray,
         position_tolerance: float = GRASP_TOLERANCE[0],
         orientation_tolerance: float = GRASP_TOLERANCE[1],
+        lift_top: float | None = None,
     ) -> IKResult:
         """Joint vector putting the hand at `target` (4x4, base frame) within the tolerances (m, rad).
 
         Tries from `q_start`, then from `settings.restarts` seeded random starts, stopping at the
         first collision-free solution within the limits. When none is found, tries the same starts
-        without limits and collision terms to tell "joint limits" and "collision" from "out of reach"."""
+        without limits and collision terms to tell "joint limits" and "collision" from "out of reach".
+        `lift_top` (m) lowers the lift's upper limit for this solve, so that the lift keeps travel
+        for a motion after it (a grasp's lift); a start above it keeps its own height as the limit."""
         clock = time.perf_counter()
         target = check_target(target)
         q_start = self._check_q(q_start)
         if not (position_tolerance > 0 and orientation_tolerance > 0):
             raise ValueError(f"tolerances must be > 0, got {position_tolerance} m and {orientation_tolerance} rad")
+        self._upper = self.config.upper.copy()
+        if lift_top is not None:
+            if not self.config.lower[0] <= lift_top <= self.config.upper[0]:
+                raise ValueError(f"lift_top must lie within the lift's limits, got {lift_top} m")
+            self._upper[0] = max(lift_top, q_start[0])
         tolerance = (float(position_tolerance), float(orientation_tolerance))
         self._sync_state()
         world_target = self._base_pose() @ target
@@ -226,6 +236,8 @@ class ArmIK:
                 if not attempt.converged:
                     continue
                 q = attempt.q if bounded else self._wrap_into_limits(attempt.q)
+                if q is not None and q[0] > self._upper[0]:  # mink's limits are the model's: lift_top is checked here
+                    q = None
                 if q is None:
                     reason = "joint limits" if reason == "out of reach" else reason
                 elif self.checker.in_collision(q):
@@ -242,7 +254,7 @@ class ArmIK:
         yield q_start
         if self.settings.restarts:
             rng = np.random.default_rng(self.settings.seed)
-            yield from rng.uniform(self.config.lower, self.config.upper, size=(self.settings.restarts, len(q_start)))
+            yield from rng.uniform(self.config.lower, self._upper, size=(self.settings.restarts, len(q_start)))
 
     def _result(
         self, q: np.ndarray | None, reason: str | None, best: _Try, tries: list[_Try], restarts: int, clock: float
@@ -290,7 +302,7 @@ class ArmIK:
                 step *= self.settings.max_step / largest
             q = q + step
             if bounded:
-                q = np.clip(q, self.config.lower, self.config.upper)
+                q = np.clip(q, self.config.lower, self._upper)
         return _Try(q, *errors, iteration)
 
     def _dls_step(self, target: np.ndarray, q: np.ndarray | None) -> np.ndarray:
@@ -310,7 +322,7 @@ class ArmIK:
             step = active.T @ np.linalg.solve(active @ active.T + self._regulariser, error)
             if q is None:
                 return step
-            blocked = free & (((q <= self.config.lower) & (step < 0.0)) | ((q >= self.config.upper) & (step > 0.0)))
+            blocked = free & (((q <= self.config.lower) & (step < 0.0)) | ((q >= self._upper) & (step > 0.0)))
             if not blocked.any():
                 return step
             free &= ~blocked
@@ -366,7 +378,7 @@ class ArmIK:
 
     def _wrap_into_limits(self, q: np.ndarray) -> np.ndarray | None:
         """`q` with each revolute joint turned by whole turns into its limits, or None if some joint cannot be."""
-        lower, upper = self.config.lower, self.config.upper
+        lower, upper = self.config.lower, self._upper
         wrapped = np.where(self.revolute, lower + np.mod(q - lower, 2.0 * np.pi), q)
         return wrapped if bool(np.all((lower <= wrapped) & (wrapped <= upper))) else None
 

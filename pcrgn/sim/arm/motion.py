@@ -125,10 +125,11 @@ class SceneArm:
         q_start: np.ndarray,
         target_object: int | None = None,
         tolerance: tuple[float, float] = GRASP_TOLERANCE,
+        lift_top: float | None = None,
     ) -> IKResult:
         """IK for the hand at `target_base` (base frame) from `q_start`, within `tolerance` (m, rad;
-        the grasp tolerance unless told)."""
-        return self.solver(target_object)[1].solve(target_base, q_start, *tolerance)
+        the grasp tolerance unless told), the lift no higher than `lift_top` when given (`ArmIK.solve`)."""
+        return self.solver(target_object)[1].solve(target_base, q_start, *tolerance, lift_top=lift_top)
 
     def goal(
         self,

@@ -23,10 +23,11 @@ from pcrgn.sim.arm.planning import (
     MotionRefused,
     check_joint_vector,
     motion_resolution,
-    plan_motion,
+    path_length,
     segment_free,
 )
 from pcrgn.sim.arm.servo import ServoTracker
+from pcrgn.sim.arm.timing import time_path
 from pcrgn.sim.costmap import CostMap
 from pcrgn.sim.inputs import rigid_pose
 from pcrgn.sim.manipulation import (
@@ -67,6 +68,9 @@ heading asked for (the shoulder sticks out on one side)."""
 APPROACH_STEPS = 5
 """IK poses along a grasp's 10 cm approach after its pre-grasp, the grasp the last: the hand follows
 the approach axis within about a centimetre, where one joint-space segment could bow into the target."""
+LIFT_STEPS = 10
+"""IK poses of a grasp's lift straight up, the top the last (`_plan_lift`)."""
+UP = np.array([0.0, 0.0, 1.0])
 APPROACH_JOINT_STEP = 0.5
 """The most any joint may turn between two of those poses (rad): more, and IK has flipped the arm."""
 REST_BUDGET = 6.0
@@ -146,28 +150,47 @@ class ArmRequests:
     def _plan_grasp(self, target: np.ndarray, target_object: int | None) -> tuple[np.ndarray, GraspPlans]:
         """`_grasp_plans`, computed."""
         arm = self._arm
-        approach, ik_seconds = self._grasp_joints(target, target_object)
+        try:  # the lift keeps the travel to raise the grasp alone, straight up, if the arm reaches so
+            approach, ik_seconds = self._grasp_joints(
+                target, target_object, arm.config.upper[0] - GRASP_MOTION[2][1][1]
+            )
+        except ReachError:
+            approach, ik_seconds = self._grasp_joints(target, target_object)
         q_pregrasp, q_grasp = approach[0], approach[-1]
-        lift = invert_pose(self._base_matrix()) @ target
-        lift[2, 3] += GRASP_MOTION[2][1][1]
-        lifted = arm.solve(lift, q_grasp, target_object)
-        if lifted.q is None:
-            raise ReachError(f"lift pose: {lifted.reason}")
-        try:  # the fingers around the target: it is no obstacle, and it is not carried yet
-            lift_plan = plan_motion(arm.solver(target_object)[0], arm.config, q_grasp, lifted.q, arm.planner)
-        except ReachError as refusal:
-            raise ReachError(f"lift: {refusal}") from None
+        lift_plan, lift_seconds = self._plan_lift(invert_pose(self._base_matrix()) @ target, q_grasp, target_object)
         pregrasp_plan = arm.plan(self._arm_q, q_pregrasp)
-        return approach, GraspPlans(pregrasp_plan, lift_plan, ik_seconds + lifted.seconds)
+        return approach, GraspPlans(pregrasp_plan, lift_plan, ik_seconds + lift_seconds)
 
-    def _grasp_joints(self, hand_pose: np.ndarray, target_object: int | None) -> tuple[np.ndarray, float]:
+    def _plan_lift(self, grasp: np.ndarray, q_grasp: np.ndarray, target_object: int | None) -> tuple[MotionPlan, float]:
+        """(the lift's motion, IK seconds) from the grasp at base-frame `grasp` (joints `q_grasp`) to
+        GRASP_MOTION's rise above it, object `target_object` in the fingers and no obstacle: straight
+        up through LIFT_STEPS IK poses, as the free hand lifts, so that the grip keeps its
+        orientation (a planned detour swings the held object about). ReachError naming what failed."""
+        arm, rise = self._arm, GRASP_MOTION[2][1][1]
+        up = [rise * k / LIFT_STEPS for k in range(1, LIFT_STEPS + 1)]
+        path, seconds = self._along_axis(
+            grasp, q_grasp, up, target_object, ["lift pose"] * LIFT_STEPS, "lift: the arm cannot lift straight up", UP
+        )
+        path = np.array([q_grasp, *path])
+        if not arm.approach_free(path, target_object):
+            raise ReachError("lift: the straight lift collides")
+        if _straight(path):  # one motion, not a halt at every pose (the lift alone raised the hand)
+            path = path[[0, -1]]
+        return MotionPlan(path, time_path(path, arm.config), False, path_length(path), 0.0), seconds
+
+    def _grasp_joints(
+        self, hand_pose: np.ndarray, target_object: int | None, lift_top: float | None = None
+    ) -> tuple[np.ndarray, float]:
         """(the approach's joint path, IK seconds) of the grasp at world `hand_pose`: IK at its
         pre-grasp, then at APPROACH_STEPS poses along the approach axis down to the grasp, each from
         the one before, so that the hand moves along the axis; or ReachError naming the pose or the
-        approach (`grasp_feasible`). The path runs from the pre-grasp (row 0) to the grasp (last)."""
+        approach (`grasp_feasible`). The path runs from the pre-grasp (row 0) to the grasp (last).
+        `lift_top`: the highest lift the path may use (m)."""
         grasp = invert_pose(self._base_matrix()) @ hand_pose
         offset = GRASP_MOTION[0][1][0]  # the pre-grasp's, along the approach
-        pregrasp, seconds = self._along_axis(grasp, self._arm_q, [offset], None, ["pre-grasp pose"], "")
+        pregrasp, seconds = self._along_axis(
+            grasp, self._arm_q, [offset], None, ["pre-grasp pose"], "", lift_top=lift_top
+        )
         steps = range(1, APPROACH_STEPS + 1)
         path, more = self._along_axis(
             grasp,
@@ -176,6 +199,7 @@ class ArmRequests:
             target_object,
             ["grasp pose" if k == APPROACH_STEPS else "approach" for k in steps],
             "approach: the arm cannot follow the approach axis without turning over",
+            lift_top=lift_top,
         )
         path = np.array([*pregrasp, *path])
         if not self._arm.approach_free(path, target_object):
@@ -190,18 +214,21 @@ class ArmRequests:
         ignored: int | None,
         names: list[str],
         turn_over: str,
+        axis: np.ndarray | None = None,
+        lift_top: float | None = None,
     ) -> tuple[list[np.ndarray], float]:
         """(the joint vectors, IK seconds) with the hand at base-frame `pose` moved by each of `offsets`
-        (m) along its x axis, the approach, each solved from the one before (from `q` first), object
-        `ignored` not counted: the hand follows the axis. ReachError "name: reason" when IK fails at
-        a pose (its name in `names`), and `turn_over` when a joint turns by more than
-        APPROACH_JOINT_STEP between two of them (IK flipped the arm; not checked from `q` when
-        `turn_over` is empty)."""
+        (m) along `axis` (base frame; the hand's x axis, the approach, unless given), each solved from
+        the one before (from `q` first), object `ignored` not counted: the hand follows the axis.
+        ReachError "name: reason" when IK fails at a pose (its name in `names`), and `turn_over` when
+        a joint turns by more than APPROACH_JOINT_STEP between two of them (IK flipped the arm; not
+        checked from `q` when `turn_over` is empty). `lift_top`: the highest lift IK may use (m)."""
+        direction = pose[:3, 0] if axis is None else axis
         path, seconds = [], 0.0
         for offset, name in zip(offsets, names):
             moved = pose.copy()
-            moved[:3, 3] += offset * pose[:3, 0]
-            result = self._arm.solve(moved, q, ignored)
+            moved[:3, 3] += offset * direction
+            result = self._arm.solve(moved, q, ignored, lift_top=lift_top)
             seconds += result.seconds
             if result.q is None:
                 raise ReachError(f"{name}: {result.reason}")
@@ -485,3 +512,11 @@ class ArmRequests:
             except ReachError as refusal:
                 reason = f"to the spot: {refusal}"
         raise ReachError(f"place at ({spot[0]:.2f}, {spot[1]:.2f}): {reason}")
+
+
+def _straight(path: np.ndarray, tolerance: float = 1e-3) -> bool:
+    """Whether every waypoint of joint `path` ((K, 7)) lies within `tolerance` (m, rad) of the straight
+    segment from its first to its last."""
+    chord = path[-1] - path[0]
+    along = np.clip((path - path[0]) @ chord / max(float(chord @ chord), 1e-12), 0.0, 1.0)
+    return bool(np.all(np.abs(path - (path[0] + along[:, None] * chord)) <= tolerance))
