@@ -185,6 +185,17 @@ def test_the_same_inputs_and_seed_give_the_same_q(world) -> None:
     assert other.ok and not np.allclose(other.q, first.q)  # another seed, other starts: another solution
 
 
+def test_a_restart_s_solution_is_turned_to_the_turn_nearest_the_start(world) -> None:
+    far = np.array([0.13, 4.77, 1.12, 4.15, 4.65, 1.71, 4.97])  # solved only from a restart
+    result = ArmIK(world, IKSettings(seed=0)).solve(hand_pose(far, CONFIG), HAND_FORWARD)
+    assert result.ok and result.restarts > 0
+    for k in (1, 4, 6):  # the joints that turn two full turns each way
+        nearer = [result.q[k] + n * 2 * np.pi for n in (-1, 1)]
+        closer = [v for v in nearer if abs(v - HAND_FORWARD[k]) < abs(result.q[k] - HAND_FORWARD[k])]
+        assert all(not CONFIG.lower[k] <= v <= CONFIG.upper[k] for v in closer), (k, result.q)
+    assert np.allclose(hand_pose(result.q, CONFIG), hand_pose(far, CONFIG), atol=2 * GRASP_TOLERANCE[1])
+
+
 def test_settings_and_results_are_validated() -> None:
     with pytest.raises(ValueError, match="method"):
         IKSettings(method="newton")

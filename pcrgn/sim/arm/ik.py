@@ -243,7 +243,7 @@ class ArmIK:
                 elif self.checker.in_collision(q):
                     reason = "collision"
                 else:
-                    return self._result(q, None, attempt, tries, len(tries) - 1, clock)
+                    return self._result(self._nearest_turn(q, q_start), None, attempt, tries, len(tries) - 1, clock)
             if reason != "out of reach":
                 break
         best = min(tries, key=lambda t: (not t.converged, t.position_error + STALL_LEVER * t.orientation_error))
@@ -255,6 +255,20 @@ class ArmIK:
         if self.settings.restarts:
             rng = np.random.default_rng(self.settings.seed)
             yield from rng.uniform(self.config.lower, self._upper, size=(self.settings.restarts, len(q_start)))
+
+    def _nearest_turn(self, q: np.ndarray, q_start: np.ndarray) -> np.ndarray:
+        """`q` with each revolute joint turned by whole turns, within the limits, to the value nearest
+        its `q_start`'s: the same hand pose and geometry, and no extra turns for a motion from q_start
+        to unwind (a restart's solution can lie a turn or two away on joints 1, 4 and 6)."""
+        turns = np.round((q_start - q) / (2.0 * np.pi))
+        nearest = q.copy()
+        for k in np.flatnonzero(self.revolute & (turns != 0)):
+            for n in sorted(range(int(min(turns[k], 0)), int(max(turns[k], 0)) + 1), key=lambda n: abs(turns[k] - n)):
+                turned = q[k] + 2.0 * np.pi * n
+                if self.config.lower[k] <= turned <= self._upper[k]:
+                    nearest[k] = turned
+                    break
+        return nearest
 
     def _result(
         self, q: np.ndarray | None, reason: str | None, best: _Try, tries: list[_Try], restarts: int, clock: float
