@@ -187,7 +187,8 @@ def _arm_stand(
     arm can take it: of the nearest reachable cell in `accept` and one free cell in each of
     STAND_SECTORS bearings around the target (the one nearest STAND_DISTANCE from it), the stand
     whose best grasp the arm can take (in `order`, best first; `_spread` over those approaching from
-    the stand's side) ranks first in `order`; the nearest stand on a tie. Stands in `tried` (found
+    the stand's side) ranks first in `order`; the nearest stand on a tie. Once a stand has given a
+    grasp, the others are asked only about better-ranked ones. Stands in `tried` (found
     wanting by an earlier call) are skipped, and those checked here are added. When none can take
     any, the nearest stand and the best grasp (which the referee will refuse, with its reason);
     (None, -1, False) when no cell is reachable."""
@@ -205,6 +206,8 @@ def _arm_stand(
         if inside.any():
             stands.append(np.unravel_index(np.argmin(np.where(inside, gap, np.inf)), gap.shape))
     approaches = candidates.rotations[:, :, 0]
+    rank_of = np.full(len(candidates), len(order))
+    rank_of[order] = np.arange(len(order))
     best_rank, choice = len(order), ((*nearest[:2], facing(nearest[:2], target)), int(order[0]))
     for cell in sorted(stands, key=lambda c: np.hypot(xs[c] - x, ys[c] - y)):
         stand_xy = (float(xs[cell]), float(ys[cell]))
@@ -214,11 +217,10 @@ def _arm_stand(
         stand = (*stand_xy, facing(stand_xy, target))
         towards = (target[:2] - np.asarray(stand_xy)) / max(np.linalg.norm(target[:2] - np.asarray(stand_xy)), 1e-9)
         sensible = _spread(order[(approaches[order, :2] @ towards >= -0.2) & (approaches[order, 2] <= 0.3)])
+        sensible = sensible[rank_of[sensible] < best_rank]  # only a better grasp than found can change the choice
         taken = takeable(client, candidates, sensible, 1, most=len(sensible), stand=stand)
         if len(taken):
-            rank = int(np.flatnonzero(order == taken[0])[0])
-            if rank < best_rank:
-                best_rank, choice = rank, (stand, int(taken[0]))
+            best_rank, choice = int(rank_of[taken[0]]), (stand, int(taken[0]))
         if best_rank == 0:
             break
     return (*choice, best_rank < len(order))
