@@ -390,16 +390,14 @@ class World(ArmRequests):
                 reasons.append(str(refusal))
         return reasons
 
-    def grasp_refusals_from(
-        self, stand: tuple[float, float, float], hand_poses: np.ndarray, executed: bool = False
-    ) -> list[str]:
+    def grasp_refusals_from(self, stand: tuple[float, float, float], hand_poses: np.ndarray) -> list[str]:
         """`grasp_refusals` as if the base stood at `stand` (x, y, yaw): the base is put there for
         the check and back after, so nothing changes (the oracle's choice of where to stand)."""
         here = self._base.copy()
         self._base = finite_array("stand", stand)
         self._sync()
         try:
-            return self.grasp_refusals(hand_poses, executed)
+            return self.grasp_refusals(hand_poses)
         finally:
             self._base = here
             self._sync()

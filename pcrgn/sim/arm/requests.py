@@ -3,7 +3,7 @@ reachability and grasp feasibility, and the grasp and placement executed through
 
 `ArmRequests` is a part of `pcrgn.sim.world.World`, kept apart so that the World's module stays
 readable: its methods use the World's state (the arm `_arm` and its joints `_arm_q`, the clock,
-the held object, `_sync`, `_base_matrix`, `_free_table_spot`) and are called only on a World.
+the held object, `_sync`, `_base_matrix`, `_free_table_spots`) and are called only on a World.
 """
 
 from __future__ import annotations
@@ -447,10 +447,8 @@ class ArmRequests:
             "withdrawn: the arm cannot back out along the approach axis",
         )
         path = np.array([q_down, *path])
-        checker = self._arm.solver(index)[0]
-        step = motion_resolution(checker, self._arm.planner.resolution)
         with self._fingers_opened():
-            if not all(segment_free(checker, a, b, step) for a, b in itertools.pairwise(path)):
+            if not self._arm.approach_free(path, index):
                 raise ReachError("withdrawal: the open fingers would meet the table")
         return path, seconds
 
